@@ -1,0 +1,54 @@
+"""The real ``tgdt`` console script, run as a user runs it."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from tgdt.cli import main
+
+
+def _tgdt(*args: str) -> subprocess.CompletedProcess:
+    exe = shutil.which("tgdt")  # the installed console script; fall back to the module in a bare checkout
+    cmd = [exe, *args] if exe else [sys.executable, "-m", "tgdt.cli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, env={**os.environ, "COLUMNS": "200"})
+
+
+def test_tasks_lists_the_suite_and_its_test_descriptions():
+    result = _tgdt("tasks", "--benchmark", "cheetah_vel")
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    assert "tgdt/CheetahVel-v0" in out and "goal_velocity (m/s)" in out
+    assert "test tasks (5): [2, 7, 15, 23, 26]" in out
+    for task in (2, 7, 15, 23, 26):
+        assert f"task {task}: This is the Cheetah-vel task" in out
+    assert "[expected_return]" in out  # no statistics given: the slot stays open, visibly
+
+
+def test_tasks_fills_test_descriptions_from_training_statistics(tmp_path):
+    stats = {"benchmark": "ml10", "tasks": {str(t): {"episode_length": 200, "expected_return": 1000.0 + t}
+                                            for t in (0, 9, 19, 29, 33, 36, 39, 40, 48, 49)}}
+    path = tmp_path / "stats.json"
+    path.write_text(json.dumps(stats))
+    result = _tgdt("tasks", "--benchmark", "ml10", "--stats", str(path))
+    assert result.returncode == 0, result.stderr
+    mean = sum(1000.0 + t for t in (0, 9, 19, 29, 33, 36, 39, 40, 48, 49)) / 10
+    assert f"task 24: This is the handle-press task, which targets pressing a handle down." in result.stdout
+    assert f"expected return of {mean:.1f}" in result.stdout
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["tasks", "--benchmark", "cheetah_speed"], "unknown benchmark 'cheetah_speed'; available: ant_dir"),
+        (["tasks", "--benchmark", "cheetah_vel", "--stats", "missing.json"], "missing.json"),
+        (["tasks", "--benchmark", "cheetah_vel", "--stats", __file__], "test_cli.py: not a JSON file"),
+    ],
+)
+def test_bad_input_is_one_clear_line(args, message, capsys):
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err and err.startswith("tgdt tasks: error:")
