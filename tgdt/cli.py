@@ -42,7 +42,41 @@ def _build_parser() -> argparse.ArgumentParser:
         "'expected_return': ...}}}) to fill the test descriptions; training tasks only",
     )
     tasks.set_defaults(run=_run_tasks)
+
+    behaviour = commands.add_parser("behaviour", help="train the behaviour policies that collect the offline data")
+    behaviour_commands = behaviour.add_subparsers(dest="behaviour_command", metavar="ACTION", required=True)
+    train = behaviour_commands.add_parser("train", help="task-conditioned SAC over all tasks of a MuJoCo family")
+    _add_dataclass_arguments(train, "tgdt.behaviour.sac", "SACConfig")
+    train.add_argument("--out", required=True, help="run folder: log.jsonl, checkpoints/, resume.pt")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out from its resume.pt")
+    train.set_defaults(run=_run_behaviour_train)
     return parser
+
+
+def _add_dataclass_arguments(parser: argparse.ArgumentParser, module: str, name: str) -> None:
+    """One --option per field of a config dataclass, its comment-free default shown in --help."""
+    import dataclasses
+    import importlib
+
+    config_cls = getattr(importlib.import_module(module), name)
+    parser.set_defaults(config_cls=config_cls)
+    for field in dataclasses.fields(config_cls):
+        flag = "--" + field.name.replace("_", "-")
+        if field.default is dataclasses.MISSING:
+            parser.add_argument(flag, dest=field.name, required=True)
+        else:
+            parser.add_argument(flag, dest=field.name, type=type(field.default), default=field.default,
+                                help=f"default {field.default}")
+
+
+def _run_behaviour_train(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from tgdt.behaviour.sac import train
+
+    config = args.config_cls(**{f.name: getattr(args, f.name) for f in dataclasses.fields(args.config_cls)})
+    train(config, args.out, resume=args.resume)
+    return 0
 
 
 def _run_tasks(args: argparse.Namespace) -> int:
