@@ -46,27 +46,77 @@ def _build_parser() -> argparse.ArgumentParser:
     behaviour = commands.add_parser("behaviour", help="train the behaviour policies that collect the offline data")
     behaviour_commands = behaviour.add_subparsers(dest="behaviour_command", metavar="ACTION", required=True)
     train = behaviour_commands.add_parser("train", help="task-conditioned SAC over all tasks of a MuJoCo family")
-    _add_dataclass_arguments(train, "tgdt.behaviour.sac", "SACConfig")
+    _add_dataclass_arguments(train, "tgdt.behaviour.config", "SACConfig")
     train.add_argument("--out", required=True, help="run folder: log.jsonl, checkpoints/, resume.pt")
     train.add_argument("--resume", action="store_true", help="continue the run in --out from its resume.pt")
     train.set_defaults(run=_run_behaviour_train)
+
+    data = commands.add_parser("data", help="create and inspect the offline datasets")
+    data_commands = data.add_subparsers(dest="data_command", metavar="ACTION", required=True)
+    collect = data_commands.add_parser("collect", help="create a benchmark's datasets from the zoo's behaviour policies")
+    collect.add_argument("--benchmark", required=True, help="benchmark suite, e.g. cheetah_vel")
+    collect.add_argument("--quality", required=True, help="expert, medium or mixed")
+    collect.add_argument("--seed", type=int, default=0, help="collection seed (same seed, same bytes)")
+    collect.add_argument("--episodes", type=int, help="episodes per task (default 100 MuJoCo, 50 Meta-World)")
+    collect.add_argument("--tasks", type=int, nargs="+", help="only these task ids (default: every task of the suite)")
+    collect.add_argument("--force", action="store_true", help="re-create datasets that already exist")
+    collect.add_argument("--root", help="data root (default $TGDT_DATA, $MINARI_DATASETS_PATH or ~/.cache/tgdt/datasets)")
+    collect.set_defaults(run=_run_data_collect)
+    info = data_commands.add_parser("info", help="list the datasets on disk")
+    info.add_argument("--root", help="data root (default as for collect)")
+    info.set_defaults(run=_run_data_info)
     return parser
 
 
+def _run_data_collect(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from tgdt.data.collect import collect
+
+    start = time.perf_counter()
+    written = collect(args.benchmark, args.quality, seed=args.seed, episodes=args.episodes, tasks=args.tasks,
+                      force=args.force, root=Path(args.root) if args.root else None)
+    print(f"{len(written)} dataset(s) written in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def _run_data_info(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from tgdt.data.store import data_root, list_datasets
+
+    root = Path(args.root) if args.root else data_root()
+    table = Table(title=f"tgdt datasets under {root}")
+    for column in ("family", "quality", "task", "episodes", "steps", "zoo registry"):
+        table.add_column(column)
+    for d in list_datasets(root):
+        table.add_row(d["family"], d["quality"], str(d["task"]), str(d["episodes"]), str(d["steps"]), d["registry_version"])
+    Console().print(table)
+    return 0
+
+
 def _add_dataclass_arguments(parser: argparse.ArgumentParser, module: str, name: str) -> None:
-    """One --option per field of a config dataclass, its comment-free default shown in --help."""
+    """One --option per field of a config dataclass; its help is the comment beside the field."""
     import dataclasses
     import importlib
+    import inspect
+    import re
 
     config_cls = getattr(importlib.import_module(module), name)
+    comments = dict(re.findall(r"^\s+(\w+):[^#\n]*#\s*(.+)$", inspect.getsource(config_cls), flags=re.M))
     parser.set_defaults(config_cls=config_cls)
     for field in dataclasses.fields(config_cls):
         flag = "--" + field.name.replace("_", "-")
+        help_text = comments.get(field.name, "")
         if field.default is dataclasses.MISSING:
-            parser.add_argument(flag, dest=field.name, required=True)
+            parser.add_argument(flag, dest=field.name, required=True, help=help_text)
         else:
             parser.add_argument(flag, dest=field.name, type=type(field.default), default=field.default,
-                                help=f"default {field.default}")
+                                help=f"{help_text} (default {field.default})".replace("%", "%%"))
 
 
 def _run_behaviour_train(args: argparse.Namespace) -> int:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import copy
 import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -27,30 +27,10 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from tgdt.behaviour.config import SACConfig
 from tgdt.behaviour.policy import GaussianActor, PolicySpec, save_actor, task_features
 from tgdt.tasks import load_suite
 from tgdt.utils.io import atomic_path
-
-
-@dataclass
-class SACConfig:
-    family: str  # cheetah_dir | cheetah_vel | ant_dir
-    total_steps: int = 200_000  # environment steps, over all parallel environments
-    seed: int = 0
-    num_envs: int = 4  # environments stepped together (batched policy inference)
-    hidden: int = 128  # width of the actor's and each critic's two hidden layers
-    buffer_size: int = 1_000_000  # replay capacity (transitions); capped at total_steps
-    batch_size: int = 256
-    gamma: float = 0.99
-    tau: float = 0.005  # target-critic Polyak rate
-    actor_lr: float = 3e-4
-    critic_lr: float = 1e-3
-    learning_starts: int = 5_000  # uniform-random actions before the first update
-    updates_per_step: float = 1.0  # critic updates per environment step
-    actor_every: int = 2  # actor (and temperature) update every this many critic updates
-    eval_every: int = 10_000  # environment steps between evaluations and checkpoints
-    eval_episodes: int = 1  # per task
-    threads: int = 1  # torch intra-op threads (2 cores: run two families side by side)
 
 
 class _Critic(nn.Module):
@@ -256,7 +236,7 @@ class SACTrainer:
             "eval_mean_return": float(np.mean(list(means.values()))),
             "eval_return_per_task": means,
             "train_recent_return": float(np.mean(self.recent_returns)) if self.recent_returns else None,
-            "alpha": float(self.log_alpha.exp()),
+            "alpha": self.log_alpha.exp().item(),
             **last,
         }
         save_actor(self.actor, self.out / "checkpoints" / f"step_{self.step:08d}.safetensors", {"step": str(self.step)})

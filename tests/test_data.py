@@ -1,0 +1,233 @@
+"""Offline data end to end on a tiny budget: train, publish, collect, store, load, batch."""
+
+import hashlib
+import json
+import shutil
+from pathlib import Path
+
+import minari
+import numpy as np
+import pytest
+import torch
+
+from tgdt.behaviour.config import SACConfig
+from tgdt.behaviour.sac import train
+from tgdt.behaviour.select import choose, write_registry
+from tgdt.data.collect import collect
+from tgdt.data.datamodule import CheetahDirDataModule, CheetahVelDataModule, SegmentStream
+from tgdt.data.store import Episode, dataset_dir, load_task_dataset, minari_root, write_task_dataset
+from tgdt.tasks import load_suite
+
+TINY_SAC = dict(total_steps=400, learning_starts=100, eval_every=200, num_envs=2, hidden=16, batch_size=32)
+
+
+@pytest.fixture(scope="module")
+def tiny_zoo(tmp_path_factory):
+    """A behaviour run of a few hundred steps published as a zoo with expert, medium and mixed."""
+    run = tmp_path_factory.mktemp("run")
+    train(SACConfig(family="cheetah_dir", **TINY_SAC), run)
+    zoo = tmp_path_factory.mktemp("zoo")
+    files, names = {}, []
+    for path in sorted((run / "checkpoints").glob("*.safetensors")):
+        key = f"behaviour/cheetah_dir/{path.stem}"
+        (zoo / "behaviour" / "cheetah_dir").mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(path, zoo / f"{key}.safetensors")
+        files[key] = {"file": f"{key}.safetensors", "sha256": hashlib.sha256(path.read_bytes()).hexdigest(), "family": "cheetah_dir"}
+        names.append(key)
+    datasets = {"cheetah_dir": {"expert": {"sources": [{"policy": names[-1]}]}, "medium": {"sources": [{"policy": names[0]}]},
+                                "mixed": {"sources": [{"policy": n} for n in names]}},
+                "cheetah_vel": {"expert": {"sources": []}}}
+    write_registry(zoo, [{"files": files, "datasets": datasets}])
+    return {"run": run, "zoo": zoo}
+
+
+@pytest.fixture
+def zoo_env(tiny_zoo, monkeypatch):
+    monkeypatch.setenv("TGDT_ZOO", str(tiny_zoo["zoo"]))
+    return tiny_zoo
+
+
+def test_training_writes_checkpoints_log_and_resumes(tiny_zoo, tmp_path):
+    log = [json.loads(line) for line in (tiny_zoo["run"] / "log.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in log] == [200, 400]
+    assert set(log[-1]["eval_return_per_task"]) == {"0", "1"}
+    # resume: continue a copy of the run to 600 steps
+    run = tmp_path / "run"
+    shutil.copytree(tiny_zoo["run"], run)
+    train(SACConfig(family="cheetah_dir", **{**TINY_SAC, "total_steps": 400}), run, resume=True)  # nothing left to do
+    with pytest.raises(ValueError, match="other settings"):
+        train(SACConfig(family="cheetah_dir", **{**TINY_SAC, "total_steps": 600, "hidden": 32}), run, resume=True)
+    with pytest.raises(ValueError, match="already holds a run"):
+        train(SACConfig(family="cheetah_dir", **TINY_SAC), run)
+
+
+def test_collect_write_and_load_through_minari(zoo_env, tmp_path):
+    written = collect("cheetah_dir", "medium", episodes=2, root=tmp_path, progress=False)
+    assert len(written) == 2  # both tasks; their expert data was collected first for the statistics
+    assert (dataset_dir("cheetah_dir", "expert", 0, tmp_path) / "tgdt.json").exists()
+    with minari_root(tmp_path):
+        ds = minari.load_dataset("tgdt/cheetah_dir/medium/task-01-v0")
+        assert ds.total_episodes == 2 and ds.total_steps == 400
+        meta = next(iter(ds.storage.get_episode_metadata([0])))["options"]
+        episode = next(ds.iterate_episodes())
+    assert int(meta["task"]) == 1 and meta["quality"] == "medium"
+    assert episode.observations.shape == (201, 17) and episode.actions.shape == (200, 6)
+    assert meta["description"].startswith("This is the Cheetah-dir task, which targets running backward")
+    assert meta["description"].endswith(f"This demonstration yields a return of {float(meta['return']):.1f}.")
+    assert float(meta["return"]) == pytest.approx(float(episode.rewards.sum()))
+    # sampled actions: the two episodes of a task differ
+    loaded = load_task_dataset("cheetah_dir", "medium", 1, _version(), root=tmp_path)
+    assert loaded.returns[0] != loaded.returns[1]
+
+
+def _version():
+    from tgdt import zoo
+
+    return zoo.registry_version("cheetah_dir")
+
+
+def _data_hash(root: Path) -> str:
+    return hashlib.sha256(b"".join(p.read_bytes() for p in sorted(root.glob("tgdt/**/main_data.hdf5")))).hexdigest()
+
+
+def test_collection_is_deterministic(zoo_env, tmp_path):
+    for name, seed in (("a", 0), ("b", 0), ("c", 1)):
+        collect("cheetah_dir", "expert", seed=seed, episodes=2, root=tmp_path / name, progress=False)
+    assert _data_hash(tmp_path / "a") == _data_hash(tmp_path / "b")
+    assert _data_hash(tmp_path / "a") != _data_hash(tmp_path / "c")
+
+
+def test_datamodule_batch_shapes_and_statistics(zoo_env, tmp_path):
+    dm = CheetahDirDataModule(quality="mixed", batch_size=6, data_root=str(tmp_path))
+    collect("cheetah_dir", "mixed", episodes=2, root=tmp_path, progress=False)
+    dm.setup("fit")
+    batch = next(iter(dm.train_dataloader()))
+    assert batch["states"].shape == (6, 20, 17) and batch["actions"].shape == (6, 20, 6)
+    assert batch["returns_to_go"].shape == (6, 20, 1) and batch["timesteps"].shape == (6, 20)
+    assert batch["mask"].dtype == torch.bool and len(batch["description"]) == 6
+    assert sorted(batch["task"].tolist()) == [0, 0, 0, 1, 1, 1]  # balanced over the two tasks
+    state = dm.state_dict()
+    assert state["state_mean"].shape == (17,) and "training tasks [0, 1]" in state["statistics_from"]
+    restored = CheetahDirDataModule(quality="mixed", data_root=str(tmp_path))
+    restored.load_state_dict(state)
+    restored.setup("fit")
+    np.testing.assert_array_equal(restored.state_mean, dm.state_mean)
+
+
+def _fake_episode(task: int, length: int, rng, obs_dim=17, act_dim=6, value=None) -> Episode:
+    obs = rng.normal(size=(length + 1, obs_dim)).astype(np.float32)
+    if value is not None:
+        obs[:] = value
+    return Episode(
+        observations=obs,
+        actions=rng.uniform(-1, 1, size=(length, act_dim)).astype(np.float32),
+        rewards=rng.normal(size=length),
+        terminations=np.zeros(length, bool),
+        truncations=np.r_[np.zeros(length - 1, bool), True],
+        meta={"task": task, "quality": "expert", "description": f"task {task} trajectory"},
+    )
+
+
+def test_segments_are_left_padded_with_a_mask():
+    rng = np.random.default_rng(0)
+    episode = _fake_episode(0, 30, rng)
+    stream = SegmentStream({0: [episode]}, 20, np.zeros(17), np.ones(17), rtg_scale=10.0, quality="expert", seed=0)
+
+    class StartAt:  # draws episode 0, then start step 25
+        def __init__(self):
+            self.values = [0, 25]
+
+        def integers(self, *_):
+            return self.values.pop(0)
+
+    sample = stream.segment(0, StartAt())
+    assert sample["mask"].tolist() == [False] * 15 + [True] * 5
+    assert sample["timesteps"][-5:].tolist() == [25, 26, 27, 28, 29]
+    assert torch.all(sample["states"][:15] == 0)
+    np.testing.assert_allclose(sample["states"][15:].numpy(), episode.observations[25:30])
+    rtg = np.cumsum(episode.rewards[::-1])[::-1][25:30] / 10.0
+    np.testing.assert_allclose(sample["returns_to_go"][15:, 0].numpy(), rtg, rtol=1e-5)
+
+
+def _write_fake_benchmark(root: Path, benchmark: str, version: str, episodes=2, length=25):
+    suite = load_suite(benchmark)
+    rng = np.random.default_rng(0)
+    for task in suite.task_ids:
+        # every observation of a test task is 1000: any of it in a batch or the statistics shows
+        value = 1000.0 if task in suite.test_tasks else None
+        eps = [_fake_episode(task, length, rng, value=value) for _ in range(episodes)]
+        write_task_dataset(suite.family, "expert", task, eps, suite.env_id, {"task": task}, version, "fake", root=root)
+
+
+def test_no_test_task_reaches_training_batches(zoo_env, tmp_path):
+    from tgdt import zoo
+
+    _write_fake_benchmark(tmp_path, "cheetah_vel", zoo.registry_version("cheetah_vel"))
+    dm = CheetahVelDataModule(quality="expert", batch_size=35, data_root=str(tmp_path), collect_missing=False)
+    dm.setup("fit")
+    assert set(dm.train_episodes) == set(dm.suite.train_tasks)
+    assert np.all(np.abs(dm.state_mean) < 100)  # statistics from training tasks only
+    seen = []
+    for _, batch in zip(range(10), dm.train_dataloader()):
+        seen += batch["task"].tolist()
+    assert not set(seen) & set(dm.suite.test_tasks)
+    assert set(seen) == set(dm.suite.train_tasks) and len(set(np.bincount(seen)[list(dm.suite.train_tasks)])) == 1
+    # test-task data only through the explicit few-shot API
+    few = dm.few_shot_episodes(7, episodes=1)
+    assert len(few) == 1 and np.all(few[0].observations == 1000.0)
+    with pytest.raises(ValueError, match="task 8 is not a test task of cheetah_vel"):
+        dm.few_shot_episodes(8, episodes=1)
+
+
+def test_an_interrupted_write_leaves_nothing_loadable(zoo_env, tmp_path, monkeypatch):
+    import os
+
+    rng = np.random.default_rng(0)
+    real_replace = os.replace
+
+    def crash(src, dst):
+        if str(dst).endswith("task-00-v0"):
+            raise KeyboardInterrupt("power cut")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", crash)
+    with pytest.raises(KeyboardInterrupt):
+        write_task_dataset("cheetah_dir", "expert", 0, [_fake_episode(0, 5, rng)], "tgdt/CheetahDir-v0", {"task": 0}, _version(), "fake", root=tmp_path)
+    monkeypatch.setattr(os, "replace", real_replace)
+    assert not dataset_dir("cheetah_dir", "expert", 0, tmp_path).exists()
+    assert not list(tmp_path.glob(".staging-*"))
+    with pytest.raises(FileNotFoundError, match="no complete dataset tgdt/cheetah_dir/expert/task-00-v0"):
+        load_task_dataset("cheetah_dir", "expert", 0, _version(), root=tmp_path)
+
+
+def test_corrupted_or_mismatched_data_is_a_clear_error(zoo_env, tmp_path):
+    rng = np.random.default_rng(0)
+    write = lambda eps: write_task_dataset("cheetah_dir", "expert", 0, eps, "tgdt/CheetahDir-v0", {"task": 0}, _version(), "fake", root=tmp_path)  # noqa: E731
+    path = write([_fake_episode(0, 5, rng)])
+    with pytest.raises(ValueError, match="the zoo is now 'v-old'; re-collect"):
+        load_task_dataset("cheetah_dir", "expert", 0, "v-old", root=tmp_path)
+    with pytest.raises(ValueError, match="obs_dim is 17, the environment has 27"):
+        load_task_dataset("cheetah_dir", "expert", 0, _version(), obs_dim=27, root=tmp_path)
+
+    data = path / "data" / "main_data.hdf5"
+    raw = bytearray(data.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    data.write_bytes(bytes(raw))
+    with pytest.raises(ValueError, match="does not match its recorded sha256"):
+        load_task_dataset("cheetah_dir", "expert", 0, _version(), root=tmp_path)
+
+    bad = _fake_episode(0, 5, rng)
+    bad.actions[2, 1] = np.nan
+    write([bad])
+    with pytest.raises(ValueError, match="episode 0: actions holds non-finite values"):
+        load_task_dataset("cheetah_dir", "expert", 0, _version(), root=tmp_path)
+
+
+def test_quality_choice_follows_the_normalised_score():
+    measured = {f"step_{i:08d}": {"mean_return": r} for i, r in enumerate([-100, -50, 0, 100, 320, 500, 480])}
+    chosen = choose(measured, random_return=-100.0)  # best 500: medium nearest 200 -> 100 at score 1/3
+    assert chosen["expert"] == ["step_00000005"]
+    assert chosen["medium"] == ["step_00000003"]
+    assert chosen["mixed"][0] == "step_00000000" and chosen["mixed"][-1] == "step_00000005"
+    with pytest.raises(ValueError, match="no checkpoint scores within"):
+        choose({"a": {"mean_return": -100}, "b": {"mean_return": 500}}, random_return=-100.0)

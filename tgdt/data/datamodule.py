@@ -1,0 +1,190 @@
+"""One LightningDataModule per benchmark: (description, trajectory segment) pairs from training tasks.
+
+Every sample is a segment of ``context_length`` steps of one training trajectory with its own
+description, the DT way: return-to-go (scaled per family), normalised states, actions, timesteps
+and a mask that is False on the left padding of segments that start near the episode's end.
+Tasks are balanced: a batch cycles through the training tasks in a shuffled order, so its
+negatives come mostly from other tasks, and each sample carries its task id, quality and episode
+return for the losses that need positives and same-task hard negatives.
+
+State normalisation statistics come from the training tasks' data only; they are part of the
+module's ``state_dict`` (and so of a Lightning checkpoint), so a model can be evaluated without the
+dataset. Test tasks never reach the training set; their data is reachable only through
+:meth:`OfflineDataModule.few_shot_episodes`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import ClassVar, Iterator
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, IterableDataset, get_worker_info
+
+from tgdt.data.store import QUALITIES, Episode, load_task_dataset
+from tgdt.tasks import load_suite
+
+# Return-to-go is divided by this before it enters the model (Prompt-DT's scale for MuJoCo).
+RTG_SCALE = {"cheetah_dir": 500.0, "cheetah_vel": 500.0, "ant_dir": 500.0, "metaworld": 1000.0}
+
+
+class SegmentStream(IterableDataset):
+    """Endless task-balanced random segments; each worker draws its own seeded stream."""
+
+    def __init__(self, episodes: dict[int, list[Episode]], context_length: int, state_mean: np.ndarray,
+                 state_std: np.ndarray, rtg_scale: float, quality: str, seed: int):
+        self.episodes = episodes
+        self.tasks = sorted(episodes)
+        self.k = context_length
+        self.state_mean, self.state_std = state_mean.astype(np.float32), state_std.astype(np.float32)
+        self.rtg_scale = rtg_scale
+        self.quality_index = QUALITIES.index(quality)
+        self.seed = seed
+        # return-to-go of every episode, computed once
+        self._rtg = {t: [np.cumsum(e.rewards[::-1])[::-1].astype(np.float32) for e in eps] for t, eps in episodes.items()}
+
+    def __iter__(self) -> Iterator[dict]:
+        info = get_worker_info()
+        rng = np.random.default_rng([self.seed, info.id if info else 0])
+        while True:
+            for task in rng.permutation(self.tasks):
+                yield self.segment(int(task), rng)
+
+    def segment(self, task: int, rng: np.random.Generator) -> dict:
+        episode_index = int(rng.integers(len(self.episodes[task])))
+        episode = self.episodes[task][episode_index]
+        start = int(rng.integers(episode.length))
+        end = min(start + self.k, episode.length)
+        n, pad = end - start, self.k - (end - start)
+        obs_dim, act_dim = episode.observations.shape[1], episode.actions.shape[1]
+        states = (episode.observations[start:end] - self.state_mean) / self.state_std
+        return {
+            # left padding, as in the Decision Transformer: the newest step is always last
+            "states": torch.from_numpy(np.concatenate([np.zeros((pad, obs_dim), np.float32), states])),
+            "actions": torch.from_numpy(np.concatenate([np.zeros((pad, act_dim), np.float32), episode.actions[start:end]])),
+            "returns_to_go": torch.from_numpy(
+                np.concatenate([np.zeros(pad, np.float32), self._rtg[task][episode_index][start:end] / self.rtg_scale])[:, None]
+            ),
+            "timesteps": torch.from_numpy(np.concatenate([np.zeros(pad, np.int64), np.arange(start, end)])),
+            "mask": torch.from_numpy(np.concatenate([np.zeros(pad, bool), np.ones(n, bool)])),
+            "task": task,
+            "quality": self.quality_index,
+            "episode_return": float(episode.episode_return),
+            "description": episode.meta["description"],
+        }
+
+
+class OfflineDataModule(L.LightningDataModule):
+    """Shared base; subclasses fix ``benchmark``."""
+
+    benchmark: ClassVar[str]
+
+    def __init__(
+        self,
+        quality: str = "medium",
+        context_length: int = 20,
+        batch_size: int = 16,
+        steps_per_epoch: int = 1000,
+        num_workers: int = 0,
+        seed: int = 0,
+        data_root: str | None = None,
+        collect_missing: bool = True,
+    ):
+        """
+        Args:
+            quality: dataset quality, one of expert, medium, mixed.
+            context_length: steps per segment (the paper's K = 20).
+            batch_size: segments per batch, cycling through the training tasks.
+            steps_per_epoch: batches that make one epoch of the endless stream.
+            num_workers: DataLoader workers (0 on 2 cores: sampling is cheap).
+            seed: seed of the segment stream.
+            data_root: dataset root; default ``$TGDT_DATA``, ``$MINARI_DATASETS_PATH`` or ``~/.cache/tgdt/datasets``.
+            collect_missing: ``prepare_data`` creates missing datasets from the zoo.
+        """
+        super().__init__()
+        if quality not in QUALITIES:
+            raise ValueError(f"unknown quality {quality!r}; qualities: {', '.join(QUALITIES)}")
+        if context_length < 1 or batch_size < 1:
+            raise ValueError(f"context_length and batch_size must be positive, got {context_length} and {batch_size}")
+        self.save_hyperparameters()
+        self.suite = load_suite(self.benchmark)
+        self.root = Path(data_root) if data_root else None
+        self.rtg_scale = RTG_SCALE[self.suite.family]
+        self.state_mean: np.ndarray | None = None
+        self.state_std: np.ndarray | None = None
+        self.train_episodes: dict[int, list[Episode]] = {}
+
+    # ---- data -----------------------------------------------------------------------------
+    def prepare_data(self) -> None:
+        if self.hparams.collect_missing:
+            from tgdt.data.collect import collect
+
+            collect(self.benchmark, self.hparams.quality, root=self.root, progress=True)
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.train_episodes:
+            return
+        self.train_episodes = {t: self._load(t, self.hparams.quality).episodes for t in self.suite.train_tasks}
+        if self.state_mean is None:  # a restored state_dict keeps the statistics it was trained with
+            observations = np.concatenate([e.observations for eps in self.train_episodes.values() for e in eps])
+            self.state_mean = observations.mean(0)
+            self.state_std = observations.std(0) + 1e-6
+
+    def _load(self, task: int, quality: str):
+        from tgdt import zoo
+
+        return load_task_dataset(self.suite.family, quality, task, zoo.registry_version(self.suite.family), root=self.root)
+
+    def train_dataloader(self) -> DataLoader:
+        stream = SegmentStream(self.train_episodes, self.hparams.context_length, self.state_mean, self.state_std,
+                               self.rtg_scale, self.hparams.quality, self.hparams.seed)
+        return DataLoader(stream, batch_size=self.hparams.batch_size, num_workers=self.hparams.num_workers)
+
+    def few_shot_episodes(self, task: int, episodes: int, quality: str | None = None) -> list[Episode]:
+        """The explicit, only way to test-task data: the first ``episodes`` episodes of a test task."""
+        if task not in self.suite.test_tasks:
+            raise ValueError(f"task {task} is not a test task of {self.benchmark}; test tasks: {list(self.suite.test_tasks)}")
+        return self._load(task, quality or self.hparams.quality).episodes[:episodes]
+
+    # ---- what a checkpoint keeps ------------------------------------------------------------
+    def state_dict(self) -> dict:
+        if self.state_mean is None:
+            return {}
+        return {
+            "benchmark": self.benchmark,
+            "state_mean": torch.as_tensor(self.state_mean),
+            "state_std": torch.as_tensor(self.state_std),
+            "rtg_scale": self.rtg_scale,
+            "statistics_from": f"{self.benchmark} training tasks {list(self.suite.train_tasks)}, {self.hparams.quality} data",
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        if state:
+            self.state_mean = state["state_mean"].numpy()
+            self.state_std = state["state_std"].numpy()
+            self.rtg_scale = state["rtg_scale"]
+
+
+class CheetahDirDataModule(OfflineDataModule):
+    benchmark = "cheetah_dir"
+
+
+class CheetahVelDataModule(OfflineDataModule):
+    benchmark = "cheetah_vel"
+
+
+class AntDirDataModule(OfflineDataModule):
+    benchmark = "ant_dir"
+
+
+class ML10DataModule(OfflineDataModule):
+    benchmark = "ml10"
+
+
+class ML45DataModule(OfflineDataModule):
+    benchmark = "ml45"
+
+
+DATAMODULES = {m.benchmark: m for m in (CheetahDirDataModule, CheetahVelDataModule, AntDirDataModule, ML10DataModule, ML45DataModule)}
