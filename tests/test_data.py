@@ -100,6 +100,8 @@ def test_collection_is_deterministic(zoo_env, tmp_path):
 def test_datamodule_batch_shapes_and_statistics(zoo_env, tmp_path):
     dm = CheetahDirDataModule(quality="mixed", batch_size=6, data_root=str(tmp_path))
     collect("cheetah_dir", "mixed", episodes=2, root=tmp_path, progress=False)
+    mixed = load_task_dataset("cheetah_dir", "mixed", 0, _version(), root=tmp_path)
+    assert len({e.meta["policy"] for e in mixed.episodes}) == 2  # one episode from each of the two checkpoints
     dm.setup("fit")
     batch = next(iter(dm.train_dataloader()))
     assert batch["states"].shape == (6, 20, 17) and batch["actions"].shape == (6, 20, 6)

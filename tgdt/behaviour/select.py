@@ -89,6 +89,7 @@ def publish_family(run_dir: Path, family: str, zoo: Path, random_return: float, 
     files, sources = {}, {}
     (zoo / "behaviour" / family).mkdir(parents=True, exist_ok=True)
     shutil.copyfile(run_dir / "log.jsonl", zoo / "behaviour" / family / "train_log.jsonl")
+    qualities_of = {n: [q for q, ns in chosen.items() if n in ns] for ns in chosen.values() for n in ns}
     for quality, names in chosen.items():
         sources[quality] = {"sources": []}
         for name in names:
@@ -101,6 +102,7 @@ def publish_family(run_dir: Path, family: str, zoo: Path, random_return: float, 
                 "sha256": hashlib.sha256((zoo / rel).read_bytes()).hexdigest(),
                 "kind": "behaviour_policy",
                 "family": family,
+                "qualities": qualities_of[name],
                 "step": int(name.removeprefix("step_")),
                 "mean_return": round(m["mean_return"], 2),
                 "normalised_score": round((m["mean_return"] - random_return) / (best - random_return), 3),

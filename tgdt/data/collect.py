@@ -12,7 +12,6 @@ expert data (collected first when missing), and each episode quotes its own retu
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -75,11 +74,16 @@ def collect_task(suite: TaskSuite, task: int, sources: list[Source], episodes: i
     pool_size = min(POOL_SIZE[suite.family], episodes)
     envs = [suite.make_env(task) for _ in range(pool_size)]
     metaworld = suite.family == "metaworld"
-    rounds = math.ceil(episodes / pool_size)
+    # Each source gets an equal share of the episodes (the first ones one more when it does not
+    # divide), run in rounds of at most pool_size; round r draws its noise from seed (seed, task, r).
+    shares = [episodes // len(sources) + (i < episodes % len(sources)) for i in range(len(sources))]
+    rounds, first_id = [], 0
+    for source, share in zip(sources, shares):
+        for start in range(first_id, first_id + share, pool_size):
+            rounds.append((source, list(range(start, min(start + pool_size, first_id + share)))))
+        first_id += share
     out: list[Episode] = []
-    for r in range(rounds):
-        source = sources[r * len(sources) // rounds]
-        ids = list(range(r * pool_size, min((r + 1) * pool_size, episodes)))
+    for r, (source, ids) in enumerate(rounds):
         live = envs[: len(ids)]
         generator = torch.Generator().manual_seed(_mix(seed, task, r))
         seeds = [_mix(seed, task, 10_000 + e) % (2**31) for e in ids]
