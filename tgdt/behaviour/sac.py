@@ -90,29 +90,14 @@ class _MultiTaskEnvs:
 
 
 def evaluate(actor: GaussianActor, family: str, episodes: int, seed: int) -> dict[int, list[float]]:
-    """Return per task of sampled-action episodes, all tasks' episodes stepped as one batch."""
+    """Return per task of ``episodes`` sampled-action episodes, through the data collection path."""
+    from tgdt.data.collect import actor_source, collect_task
+
     suite = load_suite(family)
-    runs = [(t, e) for t in suite.task_ids for e in range(episodes)]
-    envs = [suite.make_env(t).unwrapped for t, _ in runs]
-    feats = torch.as_tensor(np.stack([task_features(family, suite.parameters[t]) for t, _ in runs]))
-    obs = np.stack([env.reset(seed=seed + k)[0] for k, env in enumerate(envs)])
-    alive = np.ones(len(envs), dtype=bool)
-    returns = np.zeros(len(envs))
-    generator = torch.Generator().manual_seed(seed)
-    for _ in range(suite.episode_length):
-        with torch.no_grad():
-            x = torch.cat([torch.as_tensor(obs, dtype=torch.float32), feats], -1)
-            actions = actor.sample(x, generator)[0].numpy()
-        for k in np.flatnonzero(alive):
-            obs[k], reward, terminated, _, _ = envs[k].step(actions[k])
-            returns[k] += reward
-            alive[k] = not terminated
-        if not alive.any():
-            break
-    result: dict[int, list[float]] = {}
-    for (task, _), ret in zip(runs, returns):
-        result.setdefault(task, []).append(float(ret))
-    return result
+    return {
+        task: [e.episode_return for e in collect_task(suite, task, [actor_source("eval", actor, suite, task)], episodes, seed, "eval")]
+        for task in suite.task_ids
+    }
 
 
 class SACTrainer:

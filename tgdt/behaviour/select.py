@@ -28,21 +28,16 @@ METAWORLD_MEDIUM_SUCCESS = 0.55
 
 def random_policy_return(family: str, episodes: int, seed: int = 0) -> float:
     """Mean return over all tasks of uniform-random actions (the 0 of the normalised score)."""
+    from tgdt.data.collect import collect_task, random_source
     from tgdt.tasks import load_suite
 
     suite = load_suite(family)
-    rng = np.random.default_rng(seed)
-    returns = []
-    for task in suite.task_ids:
-        env = suite.make_env(task)
-        for e in range(episodes):
-            env.reset(seed=seed + 1000 * task + e)
-            total, done = 0.0, False
-            while not done:
-                _, r, term, trunc, _ = env.step(rng.uniform(-1, 1, env.action_space.shape))
-                total += r
-                done = term or trunc
-            returns.append(total)
+    act_dim = suite.make_env(suite.task_ids[0]).action_space.shape[0]
+    returns = [
+        e.episode_return
+        for task in suite.task_ids
+        for e in collect_task(suite, task, [random_source(act_dim)], episodes, seed, "random")
+    ]
     return float(np.mean(returns))
 
 

@@ -43,20 +43,32 @@ def behaviour_sources(suite: TaskSuite, quality: str, task: int) -> list[Source]
 
         expert = ScriptedExpert(task)
         return [_noisy_expert(expert, float(s["noise"])) for s in specs]
-    from tgdt.behaviour.policy import load_actor, task_features
+    from tgdt.behaviour.policy import load_actor
+
+    return [actor_source(s["policy"], load_actor(zoo.resolve(s["policy"]))[0], suite, task) for s in specs]
+
+
+def actor_source(name: str, actor, suite: TaskSuite, task: int) -> Source:
+    """A behaviour actor told ``task``'s features, sampling its actions."""
+    from tgdt.behaviour.policy import task_features
 
     features = torch.as_tensor(task_features(suite.family, suite.parameters[task]))
-    sources = []
-    for s in specs:
-        actor, _ = load_actor(zoo.resolve(s["policy"]))
 
-        def act(obs, _privileged, generator, actor=actor):
-            x = torch.cat([torch.as_tensor(obs, dtype=torch.float32), features.expand(len(obs), -1)], -1)
-            with torch.no_grad():
-                return actor.sample(x, generator)[0].numpy()
+    def act(obs, _privileged, generator):
+        x = torch.cat([torch.as_tensor(obs, dtype=torch.float32), features.expand(len(obs), -1)], -1)
+        with torch.no_grad():
+            return actor.sample(x, generator)[0].numpy()
 
-        sources.append(Source(s["policy"], act))
-    return sources
+    return Source(name, act)
+
+
+def random_source(act_dim: int) -> Source:
+    """Uniform-random actions: the zero of the normalised score."""
+
+    def act(obs, _privileged, generator):
+        return (2 * torch.rand((len(obs), act_dim), generator=generator) - 1).numpy()
+
+    return Source("uniform-random", act)
 
 
 def _noisy_expert(expert, noise: float) -> Source:
