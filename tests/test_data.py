@@ -107,6 +107,8 @@ def test_datamodule_batch_shapes_and_statistics(zoo_env, tmp_path):
     assert batch["states"].shape == (6, 20, 17) and batch["actions"].shape == (6, 20, 6)
     assert batch["returns_to_go"].shape == (6, 20, 1) and batch["timesteps"].shape == (6, 20)
     assert batch["mask"].dtype == torch.bool and len(batch["description"]) == 6
+    for own, negative, task in zip(batch["description"], batch["same_task_negative"], batch["task"]):
+        assert negative != own and ("backward" in negative) == (task == 1)  # same task, another trajectory
     assert sorted(batch["task"].tolist()) == [0, 0, 0, 1, 1, 1]  # balanced over the two tasks
     state = dm.state_dict()
     assert state["state_mean"].shape == (17,) and "training tasks [0, 1]" in state["statistics_from"]

@@ -5,7 +5,8 @@ description, the DT way: return-to-go (scaled per family), normalised states, ac
 and a mask that is False on the left padding of segments that start near the episode's end.
 Tasks are balanced: a batch cycles through the training tasks in a shuffled order, so its
 negatives come mostly from other tasks, and each sample carries its task id, quality and episode
-return for the losses that need positives and same-task hard negatives.
+return for the losses that need positives, plus ``same_task_negative``: the description of another
+trajectory of the same task with a different return, TBM's same-task hard negative.
 
 State normalisation statistics come from the training tasks' data only; they are part of the
 module's ``state_dict`` (and so of a Lightning checkpoint), so a model can be evaluated without the
@@ -73,7 +74,20 @@ class SegmentStream(IterableDataset):
             "quality": self.quality_index,
             "episode_return": float(episode.episode_return),
             "description": episode.meta["description"],
+            # a hard negative for TBM: the same task's description of a trajectory of another return
+            "same_task_negative": self._other_return_description(task, episode_index, rng),
         }
+
+    def _other_return_description(self, task: int, episode_index: int, rng: np.random.Generator, tries: int = 4) -> str:
+        """Of a few random other episodes of ``task``, the description of the one whose return differs most."""
+        episodes = self.episodes[task]
+        if len(episodes) == 1:
+            return episodes[0].meta["description"]
+        own = episodes[episode_index].episode_return
+        others = [int(i) for i in rng.integers(len(episodes) - 1, size=tries)]
+        others = [i + (i >= episode_index) for i in others]  # skip the episode itself
+        best = max(others, key=lambda i: abs(episodes[i].episode_return - own))
+        return episodes[best].meta["description"]
 
 
 class OfflineDataModule(L.LightningDataModule):
