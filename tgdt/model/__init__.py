@@ -1,0 +1,1 @@
+"""TG-DT: text encoder, transformer layers and the model."""

@@ -1,0 +1,295 @@
+"""The Text-Guided Decision Transformer: text-behaviour alignment (TBC, TBM) and a text-conditioned decoder.
+
+Reads top to bottom: config, the unimodal encoders (text layers over a frozen pretrained encoder,
+a behaviour encoder over (return-to-go, state, action) tokens; they share their feed-forward
+layers) and their momentum copy, then the text-behaviour encoder (behaviour self-attention +
+cross-attention to the text) and the causal decoder that reuses its cross-attention and
+feed-forward layers, then the three losses.
+
+Shapes: B batch, K context steps, T = 3K behaviour tokens (+1 [CLS] in the encoders), L text
+tokens, W model width, E shared embedding width, Q queue length.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import zlib
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from tgdt.model.layers import Attention, Block, FeedForward, init_weights
+
+
+@dataclass
+class TGDTConfig:
+    state_dim: int
+    act_dim: int
+    text_width: int = 384  # width of the pretrained text encoder's token states (MiniLM: 384)
+    context_length: int = 20  # K: steps per segment
+    max_timestep: int = 1024  # size of the timestep embedding table (episodes are 200 steps)
+    width: int = 128  # W
+    layers: int = 3
+    heads: int = 1
+    dropout: float = 0.1
+    embed_dim: int = 128  # E: the shared text-behaviour space of TBC
+    queue_size: int = 1024  # Q: momentum features kept for TBC's negatives (ALBEF keeps 57600 images)
+    momentum: float = 0.995  # EMA rate of the momentum encoders
+    distill_alpha: float = 0.4  # weight of the momentum encoders' soft targets in TBC (ALBEF's alpha)
+    init_temperature: float = 0.07
+
+
+class BehaviourTokens(nn.Module):
+    """(rtg, state, action) per step -> 3 tokens per step, each with its step's timestep embedding."""
+
+    def __init__(self, cfg: TGDTConfig):
+        super().__init__()
+        self.rtg = nn.Linear(1, cfg.width)
+        self.state = nn.Linear(cfg.state_dim, cfg.width)
+        self.action = nn.Linear(cfg.act_dim, cfg.width)
+        self.timestep = nn.Embedding(cfg.max_timestep, cfg.width)
+        self.norm = nn.LayerNorm(cfg.width)
+
+    def forward(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        b, k = batch["states"].shape[:2]
+        time = self.timestep(batch["timesteps"].clamp(max=self.timestep.num_embeddings - 1))  # (B, K, W)
+        tokens = torch.stack(
+            [self.rtg(batch["returns_to_go"]) + time, self.state(batch["states"]) + time, self.action(batch["actions"]) + time],
+            dim=2,
+        ).reshape(b, 3 * k, -1)  # (B, 3K, W): R_1, s_1, a_1, R_2, ...
+        mask = batch["mask"].repeat_interleave(3, dim=1)  # (B, 3K)
+        return self.norm(tokens), mask
+
+
+class UnimodalEncoders(nn.Module):
+    """Text layers and behaviour encoder with shared feed-forward layers, plus their projections."""
+
+    def __init__(self, cfg: TGDTConfig):
+        super().__init__()
+        w, d = cfg.width, cfg.dropout
+        self.ffn = nn.ModuleList(FeedForward(w, d) for _ in range(cfg.layers))  # shared: text and behaviour
+        self.text_in = nn.Linear(cfg.text_width, w)
+        self.text_blocks = nn.ModuleList(Block(w, Attention(w, cfg.heads, d), self.ffn[i], dropout=d) for i in range(cfg.layers))
+        self.text_norm = nn.LayerNorm(w)
+        self.tokens = BehaviourTokens(cfg)
+        self.cls = nn.Parameter(torch.zeros(1, 1, w))
+        self.behaviour_blocks = nn.ModuleList(
+            Block(w, Attention(w, cfg.heads, d), self.ffn[i], dropout=d) for i in range(cfg.layers)
+        )
+        self.behaviour_norm = nn.LayerNorm(w)
+        self.text_proj = nn.Linear(w, cfg.embed_dim)
+        self.behaviour_proj = nn.Linear(w, cfg.embed_dim)
+
+    def encode_text(self, states: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Pretrained token states (B, L, D) -> text tokens (B, L, W) and the normalised [CLS] feature (B, E)."""
+        x = self.text_in(states)
+        for block in self.text_blocks:
+            x = block(x, mask)
+        x = self.text_norm(x)
+        return x, F.normalize(self.text_proj(x[:, 0]), dim=-1)
+
+    def behaviour_input(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        tokens, mask = self.tokens(batch)
+        cls = self.cls.expand(tokens.shape[0], -1, -1)
+        return torch.cat([cls, tokens], 1), torch.cat([torch.ones_like(mask[:, :1]), mask], 1)  # (B, 1+3K, W)
+
+    def encode_behaviour(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        """Segment -> behaviour tokens (B, 1+3K, W) and the normalised [CLS] feature (B, E); bidirectional."""
+        x, mask = self.behaviour_input(batch)
+        for block in self.behaviour_blocks:
+            x = block(x, mask)
+        x = self.behaviour_norm(x)
+        return x, F.normalize(self.behaviour_proj(x[:, 0]), dim=-1)
+
+
+class TGDT(nn.Module):
+    def __init__(self, cfg: TGDTConfig):
+        super().__init__()
+        self.cfg = cfg
+        w, d = cfg.width, cfg.dropout
+        self.encoders = UnimodalEncoders(cfg)
+        self.cross = nn.ModuleList(Attention(w, cfg.heads, d) for _ in range(cfg.layers))
+        # text-behaviour encoder (TBM): the behaviour encoder's self-attention and FFN + cross-attention
+        self.match_blocks = nn.ModuleList(
+            Block(w, self.encoders.behaviour_blocks[i].self_attn, self.encoders.ffn[i], self.cross[i], dropout=d)
+            for i in range(cfg.layers)
+        )
+        self.match_norm = nn.LayerNorm(w)
+        self.match_head = nn.Linear(w, 1)
+        # decoder: its own causal self-attention, the encoder's cross-attention and FFN
+        self.decoder_blocks = nn.ModuleList(
+            Block(w, Attention(w, cfg.heads, d), self.encoders.ffn[i], self.cross[i], dropout=d) for i in range(cfg.layers)
+        )
+        self.decoder_norm = nn.LayerNorm(w)
+        self.action_head = nn.Sequential(nn.Linear(w, cfg.act_dim), nn.Tanh())
+        self.log_temperature = nn.Parameter(torch.tensor(cfg.init_temperature).log())
+        self.apply(init_weights)
+
+        # momentum encoders: an EMA copy, no gradients, never in the optimiser
+        self.encoders_m = copy.deepcopy(self.encoders)
+        for p in self.encoders_m.parameters():
+            p.requires_grad_(False)
+        self.register_buffer("text_queue", F.normalize(torch.randn(cfg.embed_dim, cfg.queue_size), dim=0))
+        self.register_buffer("behaviour_queue", F.normalize(torch.randn(cfg.embed_dim, cfg.queue_size), dim=0))
+        self.register_buffer("id_queue", torch.full((1, cfg.queue_size), -100, dtype=torch.long))  # -100: empty slot
+        self.register_buffer("queue_ptr", torch.zeros(1, dtype=torch.long))
+
+    def optimised_parameters(self):
+        """Everything but the momentum encoders (which are excluded by construction: no grad)."""
+        return [p for n, p in self.named_parameters() if not n.startswith("encoders_m.")]
+
+    @property
+    def temperature(self) -> torch.Tensor:
+        return self.log_temperature.exp()  # kept in [0.001, 0.5] by tbc_loss, as ALBEF clamps it
+
+    # ---- decoder: actions ---------------------------------------------------------------------
+    def decode(self, batch: dict, text: torch.Tensor | None, text_mask: torch.Tensor | None) -> torch.Tensor:
+        """Predicted actions (B, K, A) from the state tokens; ``text`` None is the text-off control."""
+        x, mask = self.encoders.tokens(batch)  # (B, 3K, W), no [CLS]
+        for block in self.decoder_blocks:
+            x = block(x, mask, text, text_mask, causal=True)
+        x = self.decoder_norm(x)
+        return self.action_head(x[:, 1::3])  # the state token of each step predicts its action
+
+    # ---- the losses -------------------------------------------------------------------------
+    def forward(
+        self,
+        batch: dict,
+        text_states: torch.Tensor,  # (B, L, D) pretrained token states of each sample's description
+        text_mask: torch.Tensor,  # (B, L)
+        negative_states: torch.Tensor | None = None,  # (B, L', D) of batch["same_task_negative"], for TBM
+        negative_mask: torch.Tensor | None = None,
+        use_tbc: bool = True,
+        use_tbm: bool = True,
+        use_text: bool = True,
+    ) -> dict[str, torch.Tensor]:
+        """Losses and metrics of one batch."""
+        out: dict[str, torch.Tensor] = {}
+        text, text_feat = self.encoders.encode_text(text_states, text_mask)
+        if use_tbc or use_tbm:
+            behaviour, behaviour_feat = self.encoders.encode_behaviour(batch)
+            ids = description_ids(batch["description"]).to(text_feat.device)
+            sim_b2t = behaviour_feat @ text_feat.t() / self.temperature  # (B, B), in-batch, for TBM sampling
+            if use_tbc:
+                out["loss_tbc"], out["recall_b2t"] = self.tbc_loss(batch, text_states, text_mask, behaviour_feat, text_feat, ids)
+            if use_tbm:
+                negative, _ = self.encoders.encode_text(negative_states, negative_mask)
+                out["loss_tbm"], out["tbm_accuracy"] = self.tbm_loss(batch, behaviour, text, text_mask, negative, negative_mask, sim_b2t)
+        if use_text:
+            actions = self.decode(batch, text, text_mask)
+        else:
+            actions = self.decode(batch, None, None)
+        out["loss_dt"] = masked_action_mse(actions, batch["actions"], batch["mask"])
+        return out
+
+    def tbc_loss(self, batch, text_states, text_mask, behaviour_feat, text_feat, ids):
+        """Eq. (1): symmetric InfoNCE over the batch and the queue, ALBEF soft targets from momentum features."""
+        with torch.no_grad():
+            self.log_temperature.clamp_(math.log(0.001), math.log(0.5))
+            self.momentum_update()
+            _, text_feat_m = self.encoders_m.encode_text(text_states, text_mask)
+            _, behaviour_feat_m = self.encoders_m.encode_behaviour(batch)
+            text_all = torch.cat([text_feat_m.t(), self.text_queue.clone().detach()], 1)  # (E, B+Q)
+            behaviour_all = torch.cat([behaviour_feat_m.t(), self.behaviour_queue.clone().detach()], 1)
+            ids_all = torch.cat([ids[None, :], self.id_queue.clone().detach()], 1)  # (1, B+Q)
+            positives = (ids[:, None] == ids_all).float()
+            positives = positives / positives.sum(1, keepdim=True)  # a description's own pairs share the mass
+        loss, sim_b2t = albef_contrastive(
+            behaviour_feat, text_feat, behaviour_feat_m, text_feat_m, text_all, behaviour_all, positives,
+            self.temperature, self.cfg.distill_alpha,
+        )
+        self._enqueue(text_feat_m, behaviour_feat_m, ids)
+        recall = (sim_b2t[:, : len(ids)].argmax(1) == torch.arange(len(ids), device=ids.device)).float().mean()
+        return loss, recall
+
+    def tbm_loss(self, batch, behaviour, text, text_mask, negative, negative_mask, sim_b2t):
+        """Eq. (2): matched / mismatched BCE of the text-behaviour encoder, with hard negatives.
+
+        Per sample i: (b_i, t_i) matched; mismatched: (b_i, another task's text drawn by similarity),
+        (b_i, the same task's description of another return), (another task's behaviour drawn by
+        similarity, t_i).
+        """
+        b = behaviour.shape[0]
+        tasks = batch["task"].to(behaviour.device)
+        text_for_b = hard_negatives(sim_b2t, tasks)  # (B,)
+        behaviour_for_t = hard_negatives(sim_b2t.t(), tasks)  # (B,)
+        behaviour_mask = torch.cat([torch.ones_like(batch["mask"][:, :1]), batch["mask"].repeat_interleave(3, 1)], 1)
+        length = max(text.shape[1], negative.shape[1])
+
+        def pad(x, m):
+            return F.pad(x, (0, 0, 0, length - x.shape[1])), F.pad(m, (0, length - m.shape[1]))
+
+        texts = [pad(text, text_mask), pad(text[text_for_b], text_mask[text_for_b]), pad(negative, negative_mask), pad(text, text_mask)]
+        logits = self.match(
+            torch.cat([behaviour, behaviour, behaviour, behaviour[behaviour_for_t]]),  # (4B, 1+3K, W)
+            torch.cat([behaviour_mask, behaviour_mask, behaviour_mask, behaviour_mask[behaviour_for_t]]),
+            torch.cat([t for t, _ in texts]),
+            torch.cat([m for _, m in texts]),
+        )  # (4B,)
+        labels = torch.cat([torch.ones(b), torch.zeros(3 * b)]).to(logits.device)
+        loss = F.binary_cross_entropy_with_logits(logits, labels)
+        accuracy = ((logits > 0).float() == labels).float().mean()
+        return loss, accuracy
+
+    def match(self, behaviour, behaviour_mask, text, text_mask) -> torch.Tensor:
+        """Matched-ness logit of each (behaviour, text) pair, from the [CLS] of the text-behaviour encoder."""
+        x = behaviour
+        for block in self.match_blocks:
+            x = block(x, behaviour_mask, text, text_mask)
+        return self.match_head(self.match_norm(x)[:, 0]).squeeze(-1)
+
+    # ---- momentum -----------------------------------------------------------------------------
+    @torch.no_grad()
+    def momentum_update(self) -> None:
+        m = self.cfg.momentum
+        for p, p_m in zip(self.encoders.parameters(), self.encoders_m.parameters()):
+            p_m.mul_(m).add_(p.detach(), alpha=1 - m)
+
+    @torch.no_grad()
+    def _enqueue(self, text_feat: torch.Tensor, behaviour_feat: torch.Tensor, ids: torch.Tensor) -> None:
+        n, ptr, q = len(ids), int(self.queue_ptr), self.cfg.queue_size
+        idx = (ptr + torch.arange(n, device=ids.device)) % q
+        self.text_queue[:, idx] = text_feat.t()
+        self.behaviour_queue[:, idx] = behaviour_feat.t()
+        self.id_queue[0, idx] = ids
+        self.queue_ptr[0] = (ptr + n) % q
+
+
+def albef_contrastive(behaviour_feat, text_feat, behaviour_feat_m, text_feat_m, text_all, behaviour_all,
+                      positives, temperature, alpha):
+    """Symmetric InfoNCE with targets ``alpha * softmax(momentum similarity) + (1 - alpha) * positives``."""
+    sim_b2t = behaviour_feat @ text_all / temperature  # (B, B+Q)
+    sim_t2b = text_feat @ behaviour_all / temperature
+    with torch.no_grad():
+        target_b2t = alpha * F.softmax(behaviour_feat_m @ text_all / temperature, 1) + (1 - alpha) * positives
+        target_t2b = alpha * F.softmax(text_feat_m @ behaviour_all / temperature, 1) + (1 - alpha) * positives
+    loss_b2t = -(F.log_softmax(sim_b2t, 1) * target_b2t).sum(1).mean()
+    loss_t2b = -(F.log_softmax(sim_t2b, 1) * target_t2b).sum(1).mean()
+    return (loss_b2t + loss_t2b) / 2, sim_b2t
+
+
+def hard_negatives(sim: torch.Tensor, tasks: torch.Tensor) -> torch.Tensor:
+    """For each row, a column of another task drawn with probability softmax(similarity) (BLIP's sampling).
+
+    A row with no other task in the batch falls back to a uniform draw over the other samples.
+    """
+    with torch.no_grad():
+        weights = F.softmax(sim.float(), dim=1).masked_fill(tasks[:, None] == tasks[None, :], 0.0)
+        others = 1.0 - torch.eye(len(tasks), device=sim.device)
+        empty = weights.sum(1) == 0
+        weights[empty] = others[empty]
+        return torch.multinomial(weights, 1).squeeze(1)
+
+
+def masked_action_mse(predicted: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Eq. (3): mean squared error over action dims, averaged over the real (unpadded) steps only."""
+    per_step = ((predicted - target) ** 2).mean(-1)  # (B, K)
+    return (per_step * mask).sum() / mask.sum().clamp(min=1)
+
+
+def description_ids(descriptions: list[str]) -> torch.Tensor:
+    """A stable id per distinct description: TBC's positives are a trajectory and its own description."""
+    return torch.tensor([zlib.crc32(d.encode()) for d in descriptions], dtype=torch.long)
