@@ -62,7 +62,13 @@ def resolve(name: str) -> Path:
     if not path.exists():
         from huggingface_hub import hf_hub_download
 
-        path = Path(hf_hub_download(repo_id=os.environ.get("TGDT_HUB_REPO", DEFAULT_HUB_REPO), filename=entry["file"]))
+        path = Path(
+            hf_hub_download(
+                repo_id=os.environ.get("TGDT_HUB_REPO", DEFAULT_HUB_REPO),
+                filename=entry["file"],
+                endpoint=os.environ.get("HF_ENDPOINT"),  # read now, not when huggingface_hub was imported
+            )
+        )
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     if digest != entry["sha256"]:
         raise ValueError(f"zoo file {entry['file']} has sha256 {digest[:12]}..., the registry says {entry['sha256'][:12]}...")
