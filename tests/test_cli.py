@@ -52,3 +52,26 @@ def test_bad_input_is_one_clear_line(args, message, capsys):
     assert main(args) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and message in err and err.startswith("tgdt tasks: error:")
+
+
+def test_tasks_fills_test_descriptions_from_training_datasets(tmp_path, monkeypatch):
+    import numpy as np
+
+    from tgdt import zoo
+    from tgdt.data.store import Episode, write_task_dataset
+
+    monkeypatch.setenv("TGDT_DATA", str(tmp_path))
+    for task, reward in ((0, 2.0), (1, 3.0)):  # returns 40 and 60 over 20 steps
+        episode = Episode(
+            observations=np.zeros((21, 17), np.float32), actions=np.zeros((20, 6), np.float32),
+            rewards=np.full(20, reward), terminations=np.zeros(20, bool), truncations=np.r_[np.zeros(19, bool), True],
+            meta={"task": task, "description": "x"},
+        )
+        write_task_dataset("cheetah_dir", "expert", task, [episode], "tgdt/CheetahDir-v0", {"task": task},
+                           zoo.registry_version("cheetah_dir"), "fake", root=tmp_path)
+    result = _tgdt("tasks", "--benchmark", "cheetah_dir", "--from-data", "expert")
+    assert result.returncode == 0, result.stderr
+    assert "running backward as fast as possible" in result.stdout
+    assert "episode length of 20, and yield an expected return of 60.0. This demonstration yields a return of 60.0." in result.stdout
+    missing = _tgdt("tasks", "--benchmark", "cheetah_dir", "--from-data", "medium")
+    assert missing.returncode == 2 and "no complete dataset tgdt/cheetah_dir/medium/task-00-v0" in missing.stderr

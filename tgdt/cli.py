@@ -2,6 +2,7 @@
 
     tgdt tasks --benchmark cheetah_vel          # a benchmark's tasks, split and test descriptions
     tgdt tasks --benchmark ml10 --stats s.json  # test descriptions from measured training statistics
+    tgdt tasks --benchmark ml10 --from-data expert   # ... or from the training tasks' datasets on disk
 
 Each subcommand imports what it needs when it runs, so ``tgdt --help`` stays fast.
 """
@@ -40,6 +41,11 @@ def _build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="JSON of training-task statistics ({'benchmark': ..., 'tasks': {'<id>': {'episode_length': ..., "
         "'expected_return': ...}}}) to fill the test descriptions; training tasks only",
+    )
+    tasks.add_argument(
+        "--from-data",
+        metavar="QUALITY",
+        help="fill the test descriptions from the training tasks' datasets of this quality (e.g. expert)",
     )
     tasks.set_defaults(run=_run_tasks)
 
@@ -138,6 +144,8 @@ def _run_tasks(args: argparse.Namespace) -> int:
 
     suite = load_suite(args.benchmark)
     stats = load_task_stats(args.stats, suite) if args.stats else None
+    if args.from_data:
+        stats = _training_stats_from_data(suite, args.from_data)
     console = Console()
 
     unit = f" ({suite.parameter_unit})" if suite.parameter_unit else ""
@@ -155,7 +163,7 @@ def _run_tasks(args: argparse.Namespace) -> int:
         console.print(
             escape(
                 "(no training-task statistics given: [episode_length] and [expected_return] come from the "
-                "training data; pass --stats FILE)"
+                "training data; pass --from-data expert or --stats FILE)"
             ),
             highlight=False,
         )
@@ -166,6 +174,20 @@ def _run_tasks(args: argparse.Namespace) -> int:
             text = describe_test_task(suite, task, stats).text
         console.print(f"[bold]task {task}[/bold]: {escape(text)}", highlight=False, soft_wrap=True)
     return 0
+
+
+def _training_stats_from_data(suite, quality: str) -> dict:
+    """Each training task's statistics from its dataset on disk (test-task data is never read)."""
+    from tgdt import zoo
+    from tgdt.data.store import load_task_dataset
+    from tgdt.tasks import TaskStats
+
+    version = zoo.registry_version(suite.family)
+    stats = {}
+    for task in suite.train_tasks:
+        data = load_task_dataset(suite.family, quality, task, version)
+        stats[task] = TaskStats.from_episodes(data.returns.tolist(), data.lengths.tolist())
+    return stats
 
 
 def _template_with_open_statistics(suite, task: int) -> str:
