@@ -49,6 +49,9 @@ def main() -> None:
     selection_path = args.zoo / "behaviour" / "selection.json"
     selection = json.loads(selection_path.read_text()) if selection_path.exists() else {}
     additions = []
+    missing = [f for f in args.families if not (args.runs / f / "log.jsonl").exists()]
+    if missing:
+        parser.error(f"no training run for {', '.join(missing)} under {args.runs}; pass --families to publish others")
     for family in args.families:
         run = args.runs / family
         n_tasks = len(load_suite(family).task_ids)

@@ -235,3 +235,34 @@ def test_quality_choice_follows_the_normalised_score():
     assert chosen["mixed"][0] == "step_00000000" and chosen["mixed"][-1] == "step_00000005"
     with pytest.raises(ValueError, match="no checkpoint scores within"):
         choose({"a": {"mean_return": -100}, "b": {"mean_return": 500}}, random_return=-100.0)
+
+
+@pytest.mark.parametrize("family", ["cheetah_dir", "ant_dir", "metaworld"])
+def test_family_dims_match_the_environments(family):
+    import gymnasium
+
+    import tgdt.envs  # noqa: F401
+    from tgdt.data.store import FAMILY_DIMS
+
+    env_id, task = {"cheetah_dir": ("tgdt/CheetahDir-v0", 0), "ant_dir": ("tgdt/AntDir-v0", 0), "metaworld": ("tgdt/MetaWorld-v0", 40)}[family]
+    env = gymnasium.make(env_id, task=task)
+    assert FAMILY_DIMS[family] == (env.observation_space.shape[0], env.action_space.shape[0])
+
+
+def test_a_dataset_of_the_wrong_width_is_refused(zoo_env, tmp_path):
+    rng = np.random.default_rng(0)
+    write_task_dataset("cheetah_dir", "expert", 0, [_fake_episode(0, 5, rng, obs_dim=20)], "tgdt/CheetahDir-v0",
+                       {"task": 0}, _version(), "fake", root=tmp_path)
+    with pytest.raises(ValueError, match="obs_dim is 20, the environment has 17"):
+        load_task_dataset("cheetah_dir", "expert", 0, _version(), root=tmp_path)
+
+
+def test_each_epoch_draws_new_segments():
+    rng = np.random.default_rng(0)
+    stream = SegmentStream({0: [_fake_episode(0, 30, rng)], 1: [_fake_episode(1, 30, rng)]}, 5, np.zeros(17),
+                           np.ones(17), rtg_scale=1.0, quality="expert", seed=0, samples=10)
+    first, second = list(stream), list(stream)
+    assert len(first) == len(second) == 10
+    assert [s["timesteps"][-1].item() for s in first] != [s["timesteps"][-1].item() for s in second]
+    again = SegmentStream(stream.episodes, 5, np.zeros(17), np.ones(17), rtg_scale=1.0, quality="expert", seed=0, samples=10)
+    assert [s["timesteps"][-1].item() for s in again] == [s["timesteps"][-1].item() for s in first]  # seeded

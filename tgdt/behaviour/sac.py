@@ -30,7 +30,7 @@ from torch import nn
 from tgdt.behaviour.config import SACConfig
 from tgdt.behaviour.policy import GaussianActor, PolicySpec, save_actor, task_features
 from tgdt.tasks import load_suite
-from tgdt.utils.io import atomic_path
+from tgdt.utils.io import atomic_path, write_text_atomic
 
 
 class _Critic(nn.Module):
@@ -131,6 +131,7 @@ class SACTrainer:
         self.size = self.pos = 0
         self.step = 0  # environment steps so far
         self.updates = 0
+        self.update_debt = 0.0  # fractional updates owed when updates_per_step * num_envs is not whole
         self.start_time = time.time()
         self.recent_returns: list[float] = []
 
@@ -185,17 +186,16 @@ class SACTrainer:
         cfg = self.cfg
         (self.out / "checkpoints").mkdir(parents=True, exist_ok=True)
         (self.out / "config.json").write_text(json.dumps(asdict(cfg), indent=2))
-        update_debt = 0.0
         last = {}
         next_eval = (self.step // cfg.eval_every + 1) * cfg.eval_every
         while self.step < cfg.total_steps:
-            x = np.concatenate([self.envs.obs, self.envs.features()], -1).astype(np.float32)
+            feats = self.envs.features()  # the task of this transition, before episodes restart
+            x = np.concatenate([self.envs.obs, feats], -1).astype(np.float32)
             if self.step < cfg.learning_starts:
                 actions = self.rng.uniform(-1, 1, size=(cfg.num_envs, self.spec.act_dim)).astype(np.float32)
             else:
                 with torch.no_grad():
                     actions = self.actor.sample(torch.from_numpy(x))[0].numpy()
-            feats = self.envs.features()  # the task of the transition, before episodes restart
             next_obs, rewards, terminals, finished = self.envs.step(actions)
             x2 = np.concatenate([next_obs, feats], -1).astype(np.float32)
             self._store(x, actions, rewards.astype(np.float32), x2, terminals.astype(np.float32))
@@ -203,10 +203,10 @@ class SACTrainer:
             self.step += cfg.num_envs
 
             if self.step >= cfg.learning_starts:
-                update_debt += cfg.num_envs * cfg.updates_per_step
-                while update_debt >= 1:
+                self.update_debt += cfg.num_envs * cfg.updates_per_step
+                while self.update_debt >= 1:
                     last = self._update()
-                    update_debt -= 1
+                    self.update_debt -= 1
             if self.step >= next_eval or self.step >= cfg.total_steps:
                 self._checkpoint(last)
                 next_eval += cfg.eval_every
@@ -225,6 +225,7 @@ class SACTrainer:
             **last,
         }
         save_actor(self.actor, self.out / "checkpoints" / f"step_{self.step:08d}.safetensors", {"step": str(self.step)})
+        self._save_resume()  # first: a crash before the log line costs the line, which resume rewrites
         with open(self.out / "log.jsonl", "a") as log:
             log.write(json.dumps(record) + "\n")
         print(
@@ -233,7 +234,6 @@ class SACTrainer:
             f"{record['seconds']:.0f}s",
             flush=True,
         )
-        self._save_resume()
 
     # ---- resume -------------------------------------------------------------------------------
     def _save_resume(self) -> None:
@@ -243,7 +243,8 @@ class SACTrainer:
             "opts": {k: getattr(self, k).state_dict() for k in ("actor_opt", "critic_opt", "alpha_opt")},
             "log_alpha": self.log_alpha.detach().clone(),
             "buffer": {k: v[: self.size] for k, v in self.buffer.items()},
-            "counters": {"size": self.size, "pos": self.pos, "step": self.step, "updates": self.updates},
+            "counters": {"size": self.size, "pos": self.pos, "step": self.step, "updates": self.updates,
+                         "update_debt": self.update_debt, "episodes": self.envs._episodes},
             "rng": self.rng.bit_generator.state,
             "torch_rng": torch.get_rng_state(),
             "recent_returns": self.recent_returns,
@@ -254,8 +255,9 @@ class SACTrainer:
 
     def load_resume(self) -> None:
         state = torch.load(self.out / "resume.pt", weights_only=False)
-        if state["config"] != asdict(self.cfg):
-            changed = sorted(k for k in state["config"] if state["config"][k] != asdict(self.cfg).get(k))
+        saved, now = state["config"], asdict(self.cfg)
+        changed = sorted(k for k in saved.keys() | now.keys() if k != "threads" and saved.get(k) != now.get(k))
+        if changed:  # threads may change: it does not change the run
             raise ValueError(f"resume.pt in {self.out} was written with other settings ({', '.join(changed)})")
         for k, sd in state["nets"].items():
             getattr(self, k).load_state_dict(sd)
@@ -267,10 +269,21 @@ class SACTrainer:
         for k, v in state["buffer"].items():
             self.buffer[k][: c["size"]] = v
         self.size, self.pos, self.step, self.updates = c["size"], c["pos"], c["step"], c["updates"]
+        self.update_debt = c.get("update_debt", 0.0)
+        self.envs._episodes = c.get("episodes", self.envs._episodes)  # fresh reset seeds, not the first ones again
+        self._truncate_log()
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
         self.recent_returns = state["recent_returns"]
         self.start_time = time.time() - state["elapsed"]
+
+
+    def _truncate_log(self) -> None:
+        """Drop log lines past the resumed step (written after the last resume.pt)."""
+        log = self.out / "log.jsonl"
+        if log.exists():
+            lines = [line for line in log.read_text().splitlines() if line and json.loads(line)["step"] <= self.step]
+            write_text_atomic(log, "".join(line + "\n" for line in lines))
 
 
 def train(config: SACConfig, out: str | Path, resume: bool = False) -> Path:
@@ -278,6 +291,8 @@ def train(config: SACConfig, out: str | Path, resume: bool = False) -> Path:
     if resume and (Path(out) / "resume.pt").exists():
         trainer.load_resume()
         print(f"[{config.family}] resumed at step {trainer.step}", flush=True)
+    elif resume:
+        raise ValueError(f"--resume given, but {out} holds no resume.pt to continue from")
     elif (Path(out) / "log.jsonl").exists():
         raise ValueError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
     trainer.train()

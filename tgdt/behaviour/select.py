@@ -47,7 +47,10 @@ def measure_checkpoints(run_dir: Path, family: str, episodes: int, seed: int = 1
     from tgdt.behaviour.sac import evaluate
 
     out = {}
-    for path in sorted((run_dir / "checkpoints").glob("step_*.safetensors")):
+    paths = sorted((run_dir / "checkpoints").glob("step_*.safetensors"))
+    if not paths:
+        raise ValueError(f"no checkpoints in {run_dir / 'checkpoints'}; train with `tgdt behaviour train --out {run_dir}` first")
+    for path in paths:
         actor, _ = load_actor(path)
         per_task = evaluate(actor, family, episodes, seed)
         out[path.stem] = {
@@ -58,10 +61,14 @@ def measure_checkpoints(run_dir: Path, family: str, episodes: int, seed: int = 1
 
 
 def choose(measured: dict[str, dict], random_return: float) -> dict[str, list[str]]:
+    if not measured:
+        raise ValueError("no checkpoints to choose from")
     names = list(measured)
     returns = np.array([measured[n]["mean_return"] for n in names])
     expert = names[int(np.argmax(returns))]
     span = returns.max() - random_return
+    if span <= 0:
+        raise ValueError(f"the best checkpoint ({expert}, {returns.max():.1f}) does not beat the random policy ({random_return:.1f})")
     scores = (returns - random_return) / span
     medium = names[int(np.argmin(np.abs(scores - 0.5)))]
     medium_score = scores[names.index(medium)]
@@ -85,6 +92,9 @@ def publish_family(run_dir: Path, family: str, zoo: Path, random_return: float, 
     (zoo / "behaviour" / family).mkdir(parents=True, exist_ok=True)
     shutil.copyfile(run_dir / "log.jsonl", zoo / "behaviour" / family / "train_log.jsonl")
     qualities_of = {n: [q for q, ns in chosen.items() if n in ns] for ns in chosen.values() for n in ns}
+    for old in (zoo / "behaviour" / family).glob("step_*.safetensors"):  # no file the registry will not list
+        if old.stem not in qualities_of:
+            old.unlink()
     for quality, names in chosen.items():
         sources[quality] = {"sources": []}
         for name in names:

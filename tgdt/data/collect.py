@@ -165,8 +165,8 @@ def collect(
     root = root or data_root()
     version = zoo.registry_version(suite.family)
     episodes = episodes or EPISODES_PER_TASK[suite.family]
-    todo = [t for t in (tasks or suite.task_ids) if force or not _complete(suite, quality, t, version, root)]
-    if quality != "expert":  # descriptions quote the expert data's statistics
+    todo = [t for t in (suite.task_ids if tasks is None else tasks) if force or not _complete(suite, quality, t, version, root)]
+    if quality != "expert" and todo:  # descriptions quote the expert data's statistics
         collect(benchmark, "expert", seed, episodes, todo, False, root, progress)
     written = []
     with _progress(progress and bool(todo)) as bar:
@@ -192,7 +192,7 @@ def _complete(suite: TaskSuite, quality: str, task: int, version: str, root: Pat
     try:
         load_task_dataset(suite.family, quality, task, version, root=root)
         return True
-    except (FileNotFoundError, ValueError):
+    except (FileNotFoundError, ValueError):  # missing, stale or damaged: (re)collect it
         return False
 
 

@@ -32,10 +32,14 @@ RTG_SCALE = {"cheetah_dir": 500.0, "cheetah_vel": 500.0, "ant_dir": 500.0, "meta
 
 
 class SegmentStream(IterableDataset):
-    """Endless task-balanced random segments; each worker draws its own seeded stream."""
+    """Task-balanced random segments, ``samples`` per pass (an epoch); every pass draws new ones.
+
+    Seeded: pass n of a single process draws from (seed, n); a DataLoader worker draws from
+    (seed, the worker's per-epoch torch seed), which Lightning's seed_everything makes repeatable.
+    """
 
     def __init__(self, episodes: dict[int, list[Episode]], context_length: int, state_mean: np.ndarray,
-                 state_std: np.ndarray, rtg_scale: float, quality: str, seed: int):
+                 state_std: np.ndarray, rtg_scale: float, quality: str, seed: int, samples: int = 16_000):
         self.episodes = episodes
         self.tasks = sorted(episodes)
         self.k = context_length
@@ -43,15 +47,24 @@ class SegmentStream(IterableDataset):
         self.rtg_scale = rtg_scale
         self.quality_index = QUALITIES.index(quality)
         self.seed = seed
+        self.samples = samples
+        self._passes = 0
         # return-to-go of every episode, computed once
         self._rtg = {t: [np.cumsum(e.rewards[::-1])[::-1].astype(np.float32) for e in eps] for t, eps in episodes.items()}
 
     def __iter__(self) -> Iterator[dict]:
         info = get_worker_info()
-        rng = np.random.default_rng([self.seed, info.id if info else 0])
-        while True:
-            for task in rng.permutation(self.tasks):
+        if info is None:
+            rng, count = np.random.default_rng([self.seed, self._passes]), self.samples
+            self._passes += 1
+        else:
+            rng = np.random.default_rng([self.seed, info.seed % 2**32])
+            count = self.samples // info.num_workers + (info.id < self.samples % info.num_workers)
+        produced = 0
+        while produced < count:
+            for task in rng.permutation(self.tasks)[: count - produced]:
                 yield self.segment(int(task), rng)
+                produced += 1
 
     def segment(self, task: int, rng: np.random.Generator) -> dict:
         episode_index = int(rng.integers(len(self.episodes[task])))
@@ -111,7 +124,7 @@ class OfflineDataModule(L.LightningDataModule):
             quality: dataset quality, one of expert, medium, mixed.
             context_length: steps per segment (the paper's K = 20).
             batch_size: segments per batch, cycling through the training tasks.
-            steps_per_epoch: batches that make one epoch of the endless stream.
+            steps_per_epoch: batches per epoch; each epoch draws new random segments.
             num_workers: DataLoader workers (0 on 2 cores: sampling is cheap).
             seed: seed of the segment stream.
             data_root: dataset root; default ``$TGDT_DATA``, ``$MINARI_DATASETS_PATH`` or ``~/.cache/tgdt/datasets``.
@@ -153,14 +166,32 @@ class OfflineDataModule(L.LightningDataModule):
 
     def train_dataloader(self) -> DataLoader:
         stream = SegmentStream(self.train_episodes, self.hparams.context_length, self.state_mean, self.state_std,
-                               self.rtg_scale, self.hparams.quality, self.hparams.seed)
+                               self.rtg_scale, self.hparams.quality, self.hparams.seed,
+                               samples=self.hparams.steps_per_epoch * self.hparams.batch_size)
         return DataLoader(stream, batch_size=self.hparams.batch_size, num_workers=self.hparams.num_workers)
 
     def few_shot_episodes(self, task: int, episodes: int, quality: str | None = None) -> list[Episode]:
-        """The explicit, only way to test-task data: the first ``episodes`` episodes of a test task."""
+        """The explicit, only way to test-task data: ``episodes`` episodes of a test task.
+
+        Evenly spaced over the dataset, so a mixed dataset gives every behaviour its share. Their
+        descriptions are rewritten to quote statistics inferred from the training tasks' expert
+        data, as the test task's own description does: the stored ones quote the test task's own
+        expert data, which a few-shot learner would not have.
+        """
+        from tgdt.tasks import TaskStats, describe_trajectory, infer_task_stats
+
         if task not in self.suite.test_tasks:
             raise ValueError(f"task {task} is not a test task of {self.benchmark}; test tasks: {list(self.suite.test_tasks)}")
-        return self._load(task, quality or self.hparams.quality).episodes[:episodes]
+        data = self._load(task, quality or self.hparams.quality).episodes
+        picked = [data[i] for i in np.unique(np.linspace(0, len(data) - 1, num=min(episodes, len(data))).round().astype(int))]
+        train_stats = {}
+        for t in self.suite.train_tasks:
+            expert = self._load(t, "expert")
+            train_stats[t] = TaskStats.from_episodes(expert.returns.tolist(), expert.lengths.tolist())
+        stats = infer_task_stats(self.suite, task, train_stats)
+        for e in picked:
+            e.meta["description"] = describe_trajectory(self.suite, task, stats, e.episode_return).text
+        return picked
 
     # ---- what a checkpoint keeps ------------------------------------------------------------
     def state_dict(self) -> dict:

@@ -30,6 +30,8 @@ import numpy as np
 FORMAT_VERSION = 1  # bump when what a dataset holds changes; old datasets then refuse to load
 QUALITIES = ("expert", "medium", "mixed")
 SIDECAR = "tgdt.json"
+# (observation, action) widths of each family's environment; tests/test_data.py checks them against the envs
+FAMILY_DIMS = {"cheetah_dir": (17, 6), "cheetah_vel": (17, 6), "ant_dir": (27, 8), "metaworld": (39, 4)}
 
 
 def data_root() -> Path:
@@ -171,9 +173,9 @@ def write_task_dataset(
         (built / SIDECAR).write_text(json.dumps(sidecar, indent=2, sort_keys=True))
         final.parent.mkdir(parents=True, exist_ok=True)
         _copy_namespace_metadata(staging, root, ds_id)
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(built, final)  # the one step that makes the dataset visible
+        if final.exists():  # move the old one aside in one rename; never delete in place
+            os.replace(final, staging / "replaced")
+        os.replace(built, final)  # the one step that makes the new dataset visible
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return final
@@ -188,16 +190,24 @@ def load_task_dataset(
     act_dim: int | None = None,
     root: Path | None = None,
 ) -> TaskDataset:
-    """Load and check one task's dataset; every problem is a one-line ``ValueError``."""
-    import minari
+    """Load and check one task's dataset; every problem is a one-line ``ValueError``.
 
+    Observation and action widths are checked against the family's environment
+    (``FAMILY_DIMS``) unless ``obs_dim`` / ``act_dim`` say otherwise.
+    """
     root = root or data_root()
     path = dataset_dir(family, quality, task, root)
     ds_id = dataset_id(family, quality, task)
     sidecar_path = path / SIDECAR
     if not sidecar_path.exists():
         raise FileNotFoundError(f"no complete dataset {ds_id} under {root}; create it with `tgdt data collect`")
-    sidecar = json.loads(sidecar_path.read_text())
+    try:
+        sidecar = json.loads(sidecar_path.read_text())
+        missing = [k for k in ("format_version", "registry_version", "episodes", "obs_dim", "act_dim", "task", "data_sha256") if k not in sidecar]
+    except (json.JSONDecodeError, TypeError) as err:
+        raise ValueError(f"{ds_id}: unreadable {SIDECAR} ({err}); re-collect it") from err
+    if missing:
+        raise ValueError(f"{ds_id}: {SIDECAR} lacks {', '.join(missing)}; re-collect it")
     if sidecar.get("format_version") != FORMAT_VERSION:
         raise ValueError(f"{ds_id}: format version {sidecar.get('format_version')}, this tgdt reads {FORMAT_VERSION}; re-collect it")
     if sidecar.get("registry_version") != registry_version:
@@ -207,9 +217,22 @@ def load_task_dataset(
         )
     if _sha256(path / "data" / "main_data.hdf5") != sidecar["data_sha256"]:
         raise ValueError(f"{ds_id}: data file does not match its recorded sha256 (corrupted or edited); re-collect it")
-    for name, want in (("obs_dim", obs_dim), ("act_dim", act_dim)):
+    default_obs, default_act = FAMILY_DIMS.get(family, (None, None))
+    for name, want in (("obs_dim", obs_dim or default_obs), ("act_dim", act_dim or default_act)):
         if want is not None and sidecar[name] != want:
             raise ValueError(f"{ds_id}: {name} is {sidecar[name]}, the environment has {want}")
+    try:
+        episodes = _read_episodes(ds_id, root, sidecar)
+    except (KeyError, OSError, RuntimeError) as err:  # h5py / Minari errors: one line naming the dataset
+        raise ValueError(f"{ds_id}: cannot read the data ({type(err).__name__}: {err}); re-collect it") from err
+    if len(episodes) != sidecar["episodes"]:
+        raise ValueError(f"{ds_id}: {len(episodes)} episodes on disk, {sidecar['episodes']} recorded")
+    return TaskDataset(family, quality, task, episodes, sidecar)
+
+
+def _read_episodes(ds_id: str, root: Path, sidecar: dict) -> list[Episode]:
+    import minari
+
     with minari_root(root):
         dataset = minari.load_dataset(ds_id)
         metas = list(dataset.storage.get_episode_metadata(range(dataset.total_episodes)))
@@ -219,7 +242,7 @@ def load_task_dataset(
             episode = Episode(
                 observations=np.asarray(ep.observations, dtype=np.float32),
                 actions=np.asarray(ep.actions, dtype=np.float32),
-                rewards=np.asarray(ep.rewards, dtype=np.float32),
+                rewards=np.asarray(ep.rewards, dtype=np.float64),  # as written: returns must match the descriptions
                 terminations=np.asarray(ep.terminations, dtype=bool),
                 truncations=np.asarray(ep.truncations, dtype=bool),
                 success=None if success is None else np.asarray(success, dtype=np.float32),
@@ -228,9 +251,7 @@ def load_task_dataset(
             )
             _check_episode(ds_id, ep.id, episode, sidecar)
             episodes.append(episode)
-    if len(episodes) != sidecar["episodes"]:
-        raise ValueError(f"{ds_id}: {len(episodes)} episodes on disk, {sidecar['episodes']} recorded")
-    return TaskDataset(family, quality, task, episodes, sidecar)
+    return episodes
 
 
 def list_datasets(root: Path | None = None) -> list[dict]:
