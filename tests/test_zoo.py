@@ -57,9 +57,11 @@ def _zoo(tmp_path, payload: bytes, monkeypatch):
     (tmp_path / "zoo").mkdir()
     (tmp_path / "zoo" / "registry.json").write_text(json.dumps(registry))
     monkeypatch.setenv("TGDT_ZOO", str(tmp_path / "zoo"))
-    monkeypatch.setenv("HF_HOME", str(tmp_path / "hf"))
-    monkeypatch.setenv("HF_HUB_CACHE", str(tmp_path / "hf" / "hub"))
-    monkeypatch.delenv("HF_HUB_OFFLINE", raising=False)
+    # huggingface_hub reads its environment once, at import: point its cache here directly
+    from huggingface_hub import constants
+
+    monkeypatch.setattr(constants, "HF_HUB_CACHE", str(tmp_path / "hf" / "hub"))
+    monkeypatch.setattr(constants, "HF_HUB_OFFLINE", False)
 
 
 def test_a_local_file_wins(tmp_path, monkeypatch):
