@@ -26,8 +26,8 @@ from tgdt.behaviour.select import (
 from tgdt.tasks import load_suite
 from tgdt.utils.io import write_text_atomic
 
-# Episodes per task when re-measuring: about 100 episodes per checkpoint in all.
-MEASURE_EPISODES = {"cheetah_dir": 25, "cheetah_vel": 2, "ant_dir": 2}
+# Episodes per task when re-measuring: 50-80 episodes per checkpoint in all.
+MEASURE_EPISODES = {"cheetah_dir": 25, "cheetah_vel": 2, "ant_dir": 1}
 TRAIN_COMMANDS = {
     "cheetah_dir": "tgdt behaviour train --family cheetah_dir --total-steps 200000 --eval-every 10000 --out runs/behaviour/cheetah_dir",
     "cheetah_vel": "tgdt behaviour train --family cheetah_vel --total-steps 300000 --eval-every 10000 --out runs/behaviour/cheetah_vel",

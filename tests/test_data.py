@@ -167,7 +167,8 @@ def test_no_test_task_reaches_training_batches(zoo_env, tmp_path):
     from tgdt import zoo
 
     _write_fake_benchmark(tmp_path, "cheetah_vel", zoo.registry_version("cheetah_vel"))
-    dm = CheetahVelDataModule(quality="expert", batch_size=35, data_root=str(tmp_path), collect_missing=False)
+    dm = CheetahVelDataModule(quality="expert", batch_size_per_task=1, data_root=str(tmp_path), collect_missing=False)
+    assert dm.hparams.batch_size == 35  # one segment of each of the 35 training tasks
     dm.setup("fit")
     assert set(dm.train_episodes) == set(dm.suite.train_tasks)
     assert np.all(np.abs(dm.state_mean) < 100)  # statistics from training tasks only

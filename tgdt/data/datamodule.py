@@ -113,6 +113,7 @@ class OfflineDataModule(L.LightningDataModule):
         quality: str = "medium",
         context_length: int = 20,
         batch_size: int = 16,
+        batch_size_per_task: int | None = None,
         steps_per_epoch: int = 1000,
         num_workers: int = 0,
         seed: int = 0,
@@ -124,6 +125,8 @@ class OfflineDataModule(L.LightningDataModule):
             quality: dataset quality, one of expert, medium, mixed.
             context_length: steps per segment (the paper's K = 20).
             batch_size: segments per batch, cycling through the training tasks.
+            batch_size_per_task: if set, every batch holds this many segments of every training task
+                (batch_size is then ignored): the Prompt-DT reference code's batching, 16 per task.
             steps_per_epoch: batches per epoch; each epoch draws new random segments.
             num_workers: DataLoader workers (0 on 2 cores: sampling is cheap).
             seed: seed of the segment stream.
@@ -139,6 +142,8 @@ class OfflineDataModule(L.LightningDataModule):
         self.suite = load_suite(self.benchmark)
         self.root = Path(data_root) if data_root else None
         self.rtg_scale = RTG_SCALE[self.suite.family]
+        if batch_size_per_task is not None:
+            self.hparams.batch_size = batch_size_per_task * len(self.suite.train_tasks)
         self.state_mean: np.ndarray | None = None
         self.state_std: np.ndarray | None = None
         self.train_episodes: dict[int, list[Episode]] = {}
