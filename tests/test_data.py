@@ -111,7 +111,8 @@ def test_datamodule_batch_shapes_and_statistics(zoo_env, tmp_path):
         assert negative != own and ("backward" in negative) == (task == 1)  # same task, another trajectory
     assert sorted(batch["task"].tolist()) == [0, 0, 0, 1, 1, 1]  # balanced over the two tasks
     state = dm.state_dict()
-    assert state["state_mean"].shape == (17,) and "training tasks [0, 1]" in state["statistics_from"]
+    assert len(state["state_mean"]) == 17 and "tasks [0, 1]" in state["statistics_from"]
+    assert set(state["train_stats"]) == {0, 1}  # training tasks only: test descriptions are inferred from these
     restored = CheetahDirDataModule(quality="mixed", data_root=str(tmp_path))
     restored.load_state_dict(state)
     restored.setup("fit")
@@ -267,3 +268,27 @@ def test_each_epoch_draws_new_segments():
     assert [s["timesteps"][-1].item() for s in first] != [s["timesteps"][-1].item() for s in second]
     again = SegmentStream(stream.episodes, 5, np.zeros(17), np.ones(17), rtg_scale=1.0, quality="expert", seed=0, samples=10)
     assert [s["timesteps"][-1].item() for s in again] == [s["timesteps"][-1].item() for s in first]  # seeded
+
+
+def test_segments_per_trajectory_share_a_trajectory_and_tasks_stay_balanced():
+    rng = np.random.default_rng(0)
+    episodes = {t: [_fake_episode(t, 30, rng) for _ in range(4)] for t in range(3)}
+    for t, eps in episodes.items():
+        for i, e in enumerate(eps):
+            e.meta["description"] = f"task {t} trajectory {i}"
+    stream = SegmentStream(episodes, 5, np.zeros(17), np.ones(17), rtg_scale=10.0, quality="expert", seed=0,
+                           samples=12, segments_per_trajectory=2)
+    samples = list(stream)
+    assert len(samples) == 12
+    for a, b in zip(samples[::2], samples[1::2]):
+        assert a["description"] == b["description"]  # consecutive pairs: one trajectory
+    assert sorted(s["task"] for s in samples) == [0] * 4 + [1] * 4 + [2] * 4
+    with pytest.raises(ValueError, match="segments_per_trajectory must be positive, got 0"):
+        CheetahVelDataModule(segments_per_trajectory=0)
+
+
+def test_evaluation_loaders_hand_over_the_test_tasks_only():
+    dm = CheetahVelDataModule(collect_missing=False)
+    assert list(dm.val_dataloader()) == [[2, 7, 15, 23, 26]] == list(dm.test_dataloader())
+    assert (dm.state_dim, dm.act_dim, dm.context_length) == (17, 6, 20)
+    assert dm.evaluation_context() is None  # nothing loaded yet: no statistics to hand out

@@ -120,11 +120,14 @@ def test_sharing_text_behaviour_ffn_and_decoder_cross_attention():
         assert model.encoders_m.ffn[i] is not ffn
 
 
-def test_decoder_is_causal():
+@pytest.mark.parametrize("with_text", [True, False])
+def test_decoder_is_causal(with_text):
     torch.manual_seed(0)
     model = TGDT(TINY).eval()
+    for p in model.parameters():  # weights of a trained scale: a leak must not hide under the tolerance
+        p.data.normal_(0, 0.5)
     batch = _batch()
-    text, text_mask = torch.randn(4, 5, 16), torch.ones(4, 5, dtype=torch.bool)
+    text, text_mask = (torch.randn(4, 5, 16), torch.ones(4, 5, dtype=torch.bool)) if with_text else (None, None)
     base = model.decode(batch, text, text_mask)
     for step in range(1, 4):
         for key in ("states", "actions", "returns_to_go"):
@@ -133,30 +136,65 @@ def test_decoder_is_causal():
             out = model.decode(changed, text, text_mask)
             # the action of step t is read at its state token: it sees R_t and s_t, never a_t or later
             last_unchanged = step if key == "actions" else step - 1
-            torch.testing.assert_close(out[:, : last_unchanged + 1], base[:, : last_unchanged + 1])
+            assert torch.equal(out[:, : last_unchanged + 1], base[:, : last_unchanged + 1]), (key, step)
             if last_unchanged + 1 < 4:  # and what comes after does see it
                 assert not torch.allclose(out[:, last_unchanged + 1 :], base[:, last_unchanged + 1 :])
-
-
-def test_queue_wraps_around():
-    model = TGDT(TINY)
-    for start in range(3):
-        ids = torch.tensor([10 * start + 1, 10 * start + 2, 10 * start + 3, 10 * start + 4])
-        model._enqueue(torch.randn(4, 8), torch.randn(4, 8), ids)
-    assert model.queue_ptr.item() == (3 * 4) % 6
-    assert model.id_queue[0].tolist() == [13, 14, 21, 22, 23, 24]  # slots 0-1 from the 2nd batch, 2-5 from the 3rd
 
 
 def test_forward_gives_every_loss_and_the_text_off_control_ignores_text():
     torch.manual_seed(0)
     model = TGDT(TINY)
     batch = _batch()
-    ts, tm = torch.randn(4, 5, 8), torch.ones(4, 5, dtype=torch.bool)
-    out = model(batch, ts, tm, torch.randn(4, 3, 8), torch.ones(4, 3, dtype=torch.bool))
-    assert {"loss_tbc", "loss_tbm", "loss_dt", "tbm_accuracy", "recall_b2t"} <= set(out)
+    ts, tm = torch.randn(6, 5, 8), torch.ones(6, 5, dtype=torch.bool)  # 4 descriptions + 2 other-return ones
+    out = model(batch, ts, tm, torch.arange(4), torch.tensor([4, 5, 4, 5]))
+    assert {"loss_tbc", "loss_tbm", "loss_dt", "tbm_accuracy", "recall_t2b"} <= set(out)
     sum(out[k] for k in ("loss_tbc", "loss_tbm", "loss_dt")).backward()
     assert model.encoders.ffn[0].net[0].weight.grad is not None
     model.eval()
     off_a = model(batch, ts, tm, use_tbc=False, use_tbm=False, use_text=False)["loss_dt"]
     off_b = model(batch, torch.randn(4, 5, 8), tm, use_tbc=False, use_tbm=False, use_text=False)["loss_dt"]
     assert off_a.item() == off_b.item()
+
+
+def test_distinct_texts_with_an_index_give_the_losses_of_one_text_per_sample():
+    import copy
+
+    torch.manual_seed(0)
+    model = TGDT(TINY).eval()
+    batch = _batch()
+    pool, pool_mask = torch.randn(3, 5, 8), torch.ones(3, 5, dtype=torch.bool)
+    pool_mask[1, 3:] = False
+    index, negative = torch.tensor([0, 1, 1, 2]), torch.tensor([2, 0, 0, 1])
+    torch.manual_seed(1)
+    deduplicated = copy.deepcopy(model)(batch, pool, pool_mask, index, negative)
+    per_sample = torch.cat([pool[index], pool[negative]]), torch.cat([pool_mask[index], pool_mask[negative]])
+    torch.manual_seed(1)
+    repeated = copy.deepcopy(model)(batch, *per_sample, torch.arange(4), torch.arange(4, 8))
+    for name in ("loss_tbc", "loss_tbm", "loss_dt"):
+        assert deduplicated[name].item() == pytest.approx(repeated[name].item(), rel=1e-5), name
+
+
+def test_tbm_anchors_build_four_pairs_around_each_chosen_sample(monkeypatch):
+    import dataclasses
+
+    torch.manual_seed(0)
+    model = TGDT(dataclasses.replace(TINY, tbm_anchors=2))
+    batch = _batch()
+    seen = {}
+
+    def fake_match(behaviour, behaviour_mask, text, text_mask):
+        seen["behaviour"], seen["text"] = behaviour, text
+        return torch.zeros(behaviour.shape[0])
+
+    monkeypatch.setattr(model, "match", fake_match)
+    behaviour, _ = model.encoders.encode_behaviour(batch)
+    text = torch.randn(4, 5, 16)
+    negative = torch.randn(4, 5, 16)
+    mask = torch.ones(4, 5, dtype=torch.bool)
+    loss, _ = model.tbm_loss(batch, behaviour, text, mask, negative, mask, torch.randn(4, 4))
+    assert seen["behaviour"].shape[0] == 8  # 2 anchors x (matched, other-task text, same-task text, other behaviour)
+    anchors = [int(torch.nonzero((text == seen["text"][i]).all(-1).all(-1))[0]) for i in range(2)]
+    for i, a in enumerate(anchors):
+        assert torch.equal(seen["behaviour"][i], behaviour[a]) and torch.equal(seen["text"][4 + i], negative[a])
+        assert torch.equal(seen["text"][6 + i], text[a]) and not torch.equal(seen["behaviour"][6 + i], behaviour[a])
+    assert loss.item() == pytest.approx(math.log(2))  # zero logits: BCE log 2 whatever the labels

@@ -3,6 +3,8 @@
     tgdt tasks --benchmark cheetah_vel          # a benchmark's tasks, split and test descriptions
     tgdt tasks --benchmark ml10 --stats s.json  # test descriptions from measured training statistics
     tgdt tasks --benchmark ml10 --from-data expert   # ... or from the training tasks' datasets on disk
+    tgdt fit --config conf/cheetah_vel.yaml     # train TG-DT (Lightning's CLI: fit, validate, test)
+    tgdt test --ckpt_path last.ckpt             # zero-shot evaluation of a checkpoint on its own
 
 Each subcommand imports what it needs when it runs, so ``tgdt --help`` stays fast.
 """
@@ -14,7 +16,16 @@ import sys
 from typing import Sequence
 
 
+LIGHTNING_COMMANDS = ("fit", "validate", "test")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in LIGHTNING_COMMANDS and not _checkpoint_only_test(argv):
+        from tgdt.lightning_cli import run
+
+        run(argv)
+        return 0
     parser = _build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
@@ -48,6 +59,19 @@ def _build_parser() -> argparse.ArgumentParser:
         help="fill the test descriptions from the training tasks' datasets of this quality (e.g. expert)",
     )
     tasks.set_defaults(run=_run_tasks)
+
+    commands.add_parser("fit", help="train TG-DT: tgdt fit --config conf/<benchmark>.yaml (see --help)", add_help=False)
+    commands.add_parser("validate", help="zero-shot evaluation through Lightning's validate loop", add_help=False)
+    test = commands.add_parser(
+        "test", help="zero-shot evaluation of a checkpoint on its own (with --config: Lightning's test loop)"
+    )
+    test.add_argument("--ckpt_path", required=True, help="a TG-DT checkpoint (tgdt fit writes last.ckpt)")
+    test.add_argument("--episodes", type=int, default=None, help="episodes per test task (default: the model's eval_episodes, 50)")
+    test.add_argument("--tasks", type=int, nargs="+", default=None, help="test tasks to evaluate (default: all)")
+    test.add_argument("--seed", type=int, default=0, help="episode i of the evaluation resets with seed + i")
+    test.add_argument("--output", default=None, help="JSON file for the results (default: beside the checkpoint)")
+    test.add_argument("--device", default="cpu", help="torch device to run the model on")
+    test.set_defaults(run=_run_test)
 
     behaviour = commands.add_parser("behaviour", help="train the behaviour policies that collect the offline data")
     behaviour_commands = behaviour.add_subparsers(dest="behaviour_command", metavar="ACTION", required=True)
@@ -102,6 +126,29 @@ def _run_data_info(args: argparse.Namespace) -> int:
     for d in list_datasets(root):
         table.add_row(d["family"], d["quality"], str(d["task"]), str(d["episodes"]), str(d["steps"]), d["registry_version"])
     Console().print(table)
+    return 0
+
+
+def _checkpoint_only_test(argv: list[str]) -> bool:
+    """``tgdt test`` without a config evaluates a checkpoint alone; with one, Lightning's test loop runs."""
+    return argv[0] == "test" and not any(a == "--config" or a.startswith("--config=") for a in argv)
+
+
+def _run_test(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    ckpt = Path(args.ckpt_path)
+    if not ckpt.is_file():
+        raise FileNotFoundError(f"no checkpoint at {ckpt}")
+    from tgdt.evaluation import format_result, write_result
+    from tgdt.model.lightning import TGDTModule
+
+    module = TGDTModule.load_from_checkpoint(str(ckpt), map_location=args.device)
+    result = module.zero_shot(tasks=args.tasks, episodes=args.episodes, seed=args.seed, progress=True)
+    result["checkpoint"] = str(ckpt)
+    print(format_result(result))
+    out = write_result(result, args.output or ckpt.with_name(ckpt.stem + ".zero_shot.json"))
+    print(f"written to {out}")
     return 0
 
 

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, IterableDataset, get_worker_info
 
-from tgdt.data.store import QUALITIES, Episode, load_task_dataset
+from tgdt.data.store import FAMILY_DIMS, QUALITIES, Episode, load_task_dataset
 from tgdt.tasks import load_suite
 
 # Return-to-go is divided by this before it enters the model (Prompt-DT's scale for MuJoCo).
@@ -39,7 +39,8 @@ class SegmentStream(IterableDataset):
     """
 
     def __init__(self, episodes: dict[int, list[Episode]], context_length: int, state_mean: np.ndarray,
-                 state_std: np.ndarray, rtg_scale: float, quality: str, seed: int, samples: int = 16_000):
+                 state_std: np.ndarray, rtg_scale: float, quality: str, seed: int, samples: int = 16_000,
+                 segments_per_trajectory: int = 1):
         self.episodes = episodes
         self.tasks = sorted(episodes)
         self.k = context_length
@@ -48,6 +49,7 @@ class SegmentStream(IterableDataset):
         self.quality_index = QUALITIES.index(quality)
         self.seed = seed
         self.samples = samples
+        self.segments_per_trajectory = segments_per_trajectory
         self._passes = 0
         # return-to-go of every episode, computed once
         self._rtg = {t: [np.cumsum(e.rewards[::-1])[::-1].astype(np.float32) for e in eps] for t, eps in episodes.items()}
@@ -62,12 +64,17 @@ class SegmentStream(IterableDataset):
             count = self.samples // info.num_workers + (info.id < self.samples % info.num_workers)
         produced = 0
         while produced < count:
-            for task in rng.permutation(self.tasks)[: count - produced]:
-                yield self.segment(int(task), rng)
-                produced += 1
+            for task in rng.permutation(self.tasks):
+                episode_index = int(rng.integers(len(self.episodes[int(task)])))
+                for _ in range(min(self.segments_per_trajectory, count - produced)):
+                    yield self.segment(int(task), rng, episode_index)
+                    produced += 1
+                if produced == count:
+                    break
 
-    def segment(self, task: int, rng: np.random.Generator) -> dict:
-        episode_index = int(rng.integers(len(self.episodes[task])))
+    def segment(self, task: int, rng: np.random.Generator, episode_index: int | None = None) -> dict:
+        if episode_index is None:
+            episode_index = int(rng.integers(len(self.episodes[task])))
         episode = self.episodes[task][episode_index]
         start = int(rng.integers(episode.length))
         end = min(start + self.k, episode.length)
@@ -114,6 +121,7 @@ class OfflineDataModule(L.LightningDataModule):
         context_length: int = 20,
         batch_size: int = 16,
         batch_size_per_task: int | None = None,
+        segments_per_trajectory: int = 1,
         steps_per_epoch: int = 1000,
         num_workers: int = 0,
         seed: int = 0,
@@ -127,6 +135,9 @@ class OfflineDataModule(L.LightningDataModule):
             batch_size: segments per batch, cycling through the training tasks.
             batch_size_per_task: if set, every batch holds this many segments of every training task
                 (batch_size is then ignored): the Prompt-DT reference code's batching, 16 per task.
+            segments_per_trajectory: consecutive samples cut from one trajectory. Its description is
+                then shared, so the text layers run once for several segments (a 2-core speed-up);
+                TBC counts a description's own segments as positives, so no false negatives arise.
             steps_per_epoch: batches per epoch; each epoch draws new random segments.
             num_workers: DataLoader workers (0 on 2 cores: sampling is cheap).
             seed: seed of the segment stream.
@@ -136,6 +147,8 @@ class OfflineDataModule(L.LightningDataModule):
         super().__init__()
         if quality not in QUALITIES:
             raise ValueError(f"unknown quality {quality!r}; qualities: {', '.join(QUALITIES)}")
+        if segments_per_trajectory < 1:
+            raise ValueError(f"segments_per_trajectory must be positive, got {segments_per_trajectory}")
         if context_length < 1 or batch_size < 1:
             raise ValueError(f"context_length and batch_size must be positive, got {context_length} and {batch_size}")
         self.save_hyperparameters()
@@ -147,22 +160,67 @@ class OfflineDataModule(L.LightningDataModule):
         self.state_mean: np.ndarray | None = None
         self.state_std: np.ndarray | None = None
         self.train_episodes: dict[int, list[Episode]] = {}
+        self.train_stats: dict[int, dict] | None = None
 
     # ---- data -----------------------------------------------------------------------------
+    @property
+    def context_length(self) -> int:
+        return self.hparams.context_length
+
+    @property
+    def state_dim(self) -> int:
+        return FAMILY_DIMS[self.suite.family][0]
+
+    @property
+    def act_dim(self) -> int:
+        return FAMILY_DIMS[self.suite.family][1]
+
+    def _fitting(self) -> bool:
+        """Only fitting reads the datasets; validate / test run on a checkpoint's evaluation context."""
+        trainer = self._trainer if hasattr(self, "_trainer") else None
+        return trainer is None or trainer.state.fn in (None, "fit")
+
     def prepare_data(self) -> None:
-        if self.hparams.collect_missing:
+        if self.hparams.collect_missing and self._fitting():
             from tgdt.data.collect import collect
 
             collect(self.benchmark, self.hparams.quality, root=self.root, progress=True)
 
     def setup(self, stage: str | None = None) -> None:
-        if self.train_episodes:
+        if self.train_episodes or stage not in (None, "fit"):
             return
         self.train_episodes = {t: self._load(t, self.hparams.quality).episodes for t in self.suite.train_tasks}
         if self.state_mean is None:  # a restored state_dict keeps the statistics it was trained with
             observations = np.concatenate([e.observations for eps in self.train_episodes.values() for e in eps])
             self.state_mean = observations.mean(0)
             self.state_std = observations.std(0) + 1e-6
+        if self.train_stats is None:
+            self.train_stats = self._training_task_stats()
+
+    def _training_task_stats(self) -> dict[int, dict]:
+        """Each training task's statistics, from its expert data: what test descriptions are inferred from."""
+        from tgdt.tasks import TaskStats
+
+        stats = {}
+        for t in self.suite.train_tasks:
+            data = self.train_episodes[t] if self.hparams.quality == "expert" else self._load(t, "expert").episodes
+            s = TaskStats.from_episodes([e.episode_return for e in data], [e.length for e in data])
+            stats[t] = {"episode_length": s.episode_length, "expected_return": s.expected_return}
+        return stats
+
+    def evaluation_context(self) -> dict | None:
+        """What a model needs to act on test tasks without this data: see TGDTModule's checkpoints."""
+        if self.state_mean is None or self.train_stats is None:
+            return None
+        return {
+            "benchmark": self.benchmark,
+            "state_mean": [float(x) for x in self.state_mean],
+            "state_std": [float(x) for x in self.state_std],
+            "rtg_scale": self.rtg_scale,
+            "train_stats": {int(t): dict(s) for t, s in self.train_stats.items()},
+            "statistics_from": f"{self.benchmark} training tasks' {self.hparams.quality} data (states) and expert "
+                               f"data (task statistics); tasks {list(self.suite.train_tasks)}",
+        }
 
     def _load(self, task: int, quality: str):
         from tgdt import zoo
@@ -172,8 +230,20 @@ class OfflineDataModule(L.LightningDataModule):
     def train_dataloader(self) -> DataLoader:
         stream = SegmentStream(self.train_episodes, self.hparams.context_length, self.state_mean, self.state_std,
                                self.rtg_scale, self.hparams.quality, self.hparams.seed,
-                               samples=self.hparams.steps_per_epoch * self.hparams.batch_size)
+                               samples=self.hparams.steps_per_epoch * self.hparams.batch_size,
+                               segments_per_trajectory=self.hparams.segments_per_trajectory)
         return DataLoader(stream, batch_size=self.hparams.batch_size, num_workers=self.hparams.num_workers)
+
+    def descriptions(self) -> list[str]:
+        """Every distinct description of the training data (a frozen text encoder caches them up front)."""
+        return sorted({e.meta["description"] for eps in self.train_episodes.values() for e in eps})
+
+    def val_dataloader(self) -> DataLoader:
+        """One batch: the test tasks, all evaluated at once by the module's zero-shot rollout."""
+        return DataLoader([list(self.suite.test_tasks)], batch_size=None)
+
+    def test_dataloader(self) -> DataLoader:
+        return self.val_dataloader()
 
     def few_shot_episodes(self, task: int, episodes: int, quality: str | None = None) -> list[Episode]:
         """The explicit, only way to test-task data: ``episodes`` episodes of a test task.
@@ -200,21 +270,15 @@ class OfflineDataModule(L.LightningDataModule):
 
     # ---- what a checkpoint keeps ------------------------------------------------------------
     def state_dict(self) -> dict:
-        if self.state_mean is None:
-            return {}
-        return {
-            "benchmark": self.benchmark,
-            "state_mean": torch.as_tensor(self.state_mean),
-            "state_std": torch.as_tensor(self.state_std),
-            "rtg_scale": self.rtg_scale,
-            "statistics_from": f"{self.benchmark} training tasks {list(self.suite.train_tasks)}, {self.hparams.quality} data",
-        }
+        """The evaluation context (so a Lightning checkpoint restores the statistics it trained with)."""
+        return self.evaluation_context() or {}
 
     def load_state_dict(self, state: dict) -> None:
         if state:
-            self.state_mean = state["state_mean"].numpy()
-            self.state_std = state["state_std"].numpy()
+            self.state_mean = np.asarray(state["state_mean"], dtype=np.float32)
+            self.state_std = np.asarray(state["state_std"], dtype=np.float32)
             self.rtg_scale = state["rtg_scale"]
+            self.train_stats = {int(t): dict(v) for t, v in state["train_stats"].items()}
 
 
 class CheetahDirDataModule(OfflineDataModule):

@@ -82,7 +82,7 @@ class Block(nn.Module):
         causal: bool = False,
     ) -> torch.Tensor:
         x = x + self.drop(self.self_attn(self.norm1(x), key_mask=mask, causal=causal))
-        if self.cross is not None:
+        if self.cross is not None and text is not None:  # no text (the text-off control): no cross-attention at all
             x = x + self.drop(self.cross(self.norm2(x), context=text, key_mask=text_mask))
         return x + self.ffn(self.norm3(x))
 

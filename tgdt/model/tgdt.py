@@ -34,12 +34,16 @@ class TGDTConfig:
     width: int = 128  # W
     layers: int = 3
     heads: int = 1
-    dropout: float = 0.1
+    dropout: float = 0.1  # on the residual stream (attention outputs and feed-forward), as the paper's 0.1
+    # on the attention probabilities; GPT-2 (and so the paper) use the same 0.1. Random numbers are
+    # slow on CPU (dropout over a tensor costs several matmuls of it), so conf/ sets 0 for 2 cores.
+    attention_dropout: float = 0.1
     embed_dim: int = 128  # E: the shared text-behaviour space of TBC
     queue_size: int = 1024  # Q: momentum features kept for TBC's negatives (ALBEF keeps 57600 images)
     momentum: float = 0.995  # EMA rate of the momentum encoders
     distill_alpha: float = 0.4  # weight of the momentum encoders' soft targets in TBC (ALBEF's alpha)
     init_temperature: float = 0.07
+    tbm_anchors: int = 0  # TBM's pairs are built around this many random samples of a batch (0: all of them)
 
 
 class BehaviourTokens(nn.Module):
@@ -72,12 +76,12 @@ class UnimodalEncoders(nn.Module):
         w, d = cfg.width, cfg.dropout
         self.ffn = nn.ModuleList(FeedForward(w, d) for _ in range(cfg.layers))  # shared: text and behaviour
         self.text_in = nn.Linear(cfg.text_width, w)
-        self.text_blocks = nn.ModuleList(Block(w, Attention(w, cfg.heads, d), self.ffn[i], dropout=d) for i in range(cfg.layers))
+        self.text_blocks = nn.ModuleList(Block(w, Attention(w, cfg.heads, cfg.attention_dropout), self.ffn[i], dropout=d) for i in range(cfg.layers))
         self.text_norm = nn.LayerNorm(w)
         self.tokens = BehaviourTokens(cfg)
         self.cls = nn.Parameter(torch.zeros(1, 1, w))
         self.behaviour_blocks = nn.ModuleList(
-            Block(w, Attention(w, cfg.heads, d), self.ffn[i], dropout=d) for i in range(cfg.layers)
+            Block(w, Attention(w, cfg.heads, cfg.attention_dropout), self.ffn[i], dropout=d) for i in range(cfg.layers)
         )
         self.behaviour_norm = nn.LayerNorm(w)
         self.text_proj = nn.Linear(w, cfg.embed_dim)
@@ -111,7 +115,7 @@ class TGDT(nn.Module):
         self.cfg = cfg
         w, d = cfg.width, cfg.dropout
         self.encoders = UnimodalEncoders(cfg)
-        self.cross = nn.ModuleList(Attention(w, cfg.heads, d) for _ in range(cfg.layers))
+        self.cross = nn.ModuleList(Attention(w, cfg.heads, cfg.attention_dropout) for _ in range(cfg.layers))
         # text-behaviour encoder (TBM): the behaviour encoder's self-attention and FFN + cross-attention
         self.match_blocks = nn.ModuleList(
             Block(w, self.encoders.behaviour_blocks[i].self_attn, self.encoders.ffn[i], self.cross[i], dropout=d)
@@ -121,7 +125,7 @@ class TGDT(nn.Module):
         self.match_head = nn.Linear(w, 1)
         # decoder: its own causal self-attention, the encoder's cross-attention and FFN
         self.decoder_blocks = nn.ModuleList(
-            Block(w, Attention(w, cfg.heads, d), self.encoders.ffn[i], self.cross[i], dropout=d) for i in range(cfg.layers)
+            Block(w, Attention(w, cfg.heads, cfg.attention_dropout), self.encoders.ffn[i], self.cross[i], dropout=d) for i in range(cfg.layers)
         )
         self.decoder_norm = nn.LayerNorm(w)
         self.action_head = nn.Sequential(nn.Linear(w, cfg.act_dim), nn.Tanh())
@@ -158,79 +162,100 @@ class TGDT(nn.Module):
     def forward(
         self,
         batch: dict,
-        text_states: torch.Tensor,  # (B, L, D) pretrained token states of each sample's description
-        text_mask: torch.Tensor,  # (B, L)
-        negative_states: torch.Tensor | None = None,  # (B, L', D) of batch["same_task_negative"], for TBM
-        negative_mask: torch.Tensor | None = None,
+        text_states: torch.Tensor,  # (U, L, D) pretrained token states of the batch's U distinct texts
+        text_mask: torch.Tensor,  # (U, L)
+        text_index: torch.Tensor | None = None,  # (B,) each sample's description in text_states; None: U = B
+        negative_index: torch.Tensor | None = None,  # (B,) batch["same_task_negative"] in text_states, for TBM
         use_tbc: bool = True,
         use_tbm: bool = True,
         use_text: bool = True,
     ) -> dict[str, torch.Tensor]:
-        """Losses and metrics of one batch."""
+        """Losses and metrics of one batch.
+
+        The text layers run once per distinct text (U <= 2B): a batch holds several segments of
+        each trajectory, and TBM's same-task negatives are other trajectories' descriptions.
+        """
         out: dict[str, torch.Tensor] = {}
-        text, text_feat = self.encoders.encode_text(text_states, text_mask)
+        if not use_text:  # the text-off control: no task information, no alignment losses
+            out["loss_dt"] = masked_action_mse(self.decode(batch, None, None), batch["actions"], batch["mask"])
+            return out
+        if text_index is None:
+            text_index = torch.arange(len(text_states), device=text_states.device)
+        text_u, text_feat_u = self.encoders.encode_text(text_states, text_mask)  # (U, L, W), (U, E)
+        text, text_feat, mask = text_u[text_index], text_feat_u[text_index], text_mask[text_index]
         if use_tbc or use_tbm:
             behaviour, behaviour_feat = self.encoders.encode_behaviour(batch)
             ids = description_ids(batch["description"]).to(text_feat.device)
             sim_b2t = behaviour_feat @ text_feat.t() / self.temperature  # (B, B), in-batch, for TBM sampling
             if use_tbc:
-                out["loss_tbc"], out["recall_b2t"] = self.tbc_loss(batch, text_states, text_mask, behaviour_feat, text_feat, ids)
+                out["loss_tbc"], out["recall_t2b"] = self.tbc_loss(
+                    batch, text_states, text_mask, text_index, behaviour_feat, text_feat, ids
+                )
             if use_tbm:
-                negative, _ = self.encoders.encode_text(negative_states, negative_mask)
-                out["loss_tbm"], out["tbm_accuracy"] = self.tbm_loss(batch, behaviour, text, text_mask, negative, negative_mask, sim_b2t)
-        if use_text:
-            actions = self.decode(batch, text, text_mask)
-        else:
-            actions = self.decode(batch, None, None)
+                if negative_index is None:
+                    raise ValueError("TBM needs negative_index: the same-task negative description of each sample")
+                out["loss_tbm"], out["tbm_accuracy"] = self.tbm_loss(
+                    batch, behaviour, text, mask, text_u[negative_index], text_mask[negative_index], sim_b2t
+                )
+        actions = self.decode(batch, text, mask)
         out["loss_dt"] = masked_action_mse(actions, batch["actions"], batch["mask"])
         return out
 
-    def tbc_loss(self, batch, text_states, text_mask, behaviour_feat, text_feat, ids):
+    def tbc_loss(self, batch, text_states, text_mask, text_index, behaviour_feat, text_feat, ids):
         """Eq. (1): symmetric InfoNCE over the batch and the queue, ALBEF soft targets from momentum features."""
         with torch.no_grad():
             self.log_temperature.clamp_(math.log(0.001), math.log(0.5))
             self.momentum_update()
-            _, text_feat_m = self.encoders_m.encode_text(text_states, text_mask)
+            text_feat_m = self.encoders_m.encode_text(text_states, text_mask)[1][text_index]
             _, behaviour_feat_m = self.encoders_m.encode_behaviour(batch)
             text_all = torch.cat([text_feat_m.t(), self.text_queue.clone().detach()], 1)  # (E, B+Q)
             behaviour_all = torch.cat([behaviour_feat_m.t(), self.behaviour_queue.clone().detach()], 1)
             ids_all = torch.cat([ids[None, :], self.id_queue.clone().detach()], 1)  # (1, B+Q)
             positives = (ids[:, None] == ids_all).float()
             positives = positives / positives.sum(1, keepdim=True)  # a description's own pairs share the mass
-        loss, sim_b2t = albef_contrastive(
+        loss, _ = albef_contrastive(
             behaviour_feat, text_feat, behaviour_feat_m, text_feat_m, text_all, behaviour_all, positives,
             self.temperature, self.cfg.distill_alpha,
         )
         self._enqueue(text_feat_m, behaviour_feat_m, ids)
-        recall = (sim_b2t[:, : len(ids)].argmax(1) == torch.arange(len(ids), device=ids.device)).float().mean()
+        with torch.no_grad():  # text-to-behaviour retrieval in the batch: right if it finds a segment of its trajectory
+            recall = (ids[(text_feat @ behaviour_feat.t()).argmax(1)] == ids).float().mean()
         return loss, recall
 
     def tbm_loss(self, batch, behaviour, text, text_mask, negative, negative_mask, sim_b2t):
         """Eq. (2): matched / mismatched BCE of the text-behaviour encoder, with hard negatives.
 
-        Per sample i: (b_i, t_i) matched; mismatched: (b_i, another task's text drawn by similarity),
-        (b_i, the same task's description of another return), (another task's behaviour drawn by
-        similarity, t_i).
+        Per anchor sample i: (b_i, t_i) matched; mismatched: (b_i, another task's text drawn by
+        similarity), (b_i, the same task's description of another return), (another task's behaviour
+        drawn by similarity, t_i). Anchors are every sample, or ``cfg.tbm_anchors`` random ones: the
+        pairs cost four encoder passes per anchor, the most expensive part of a step.
         """
         b = behaviour.shape[0]
         tasks = batch["task"].to(behaviour.device)
-        text_for_b = hard_negatives(sim_b2t, tasks)  # (B,)
+        text_for_b = hard_negatives(sim_b2t, tasks)  # (B,), drawn over the whole batch
         behaviour_for_t = hard_negatives(sim_b2t.t(), tasks)  # (B,)
+        anchors = torch.arange(b, device=behaviour.device)
+        if 0 < self.cfg.tbm_anchors < b:
+            anchors = torch.randperm(b, device=behaviour.device)[: self.cfg.tbm_anchors]
+        n = len(anchors)
         behaviour_mask = torch.cat([torch.ones_like(batch["mask"][:, :1]), batch["mask"].repeat_interleave(3, 1)], 1)
         length = max(text.shape[1], negative.shape[1])
 
         def pad(x, m):
             return F.pad(x, (0, 0, 0, length - x.shape[1])), F.pad(m, (0, length - m.shape[1]))
 
-        texts = [pad(text, text_mask), pad(text[text_for_b], text_mask[text_for_b]), pad(negative, negative_mask), pad(text, text_mask)]
+        own, other = anchors, text_for_b[anchors]
+        texts = [pad(text[own], text_mask[own]), pad(text[other], text_mask[other]),
+                 pad(negative[own], negative_mask[own]), pad(text[own], text_mask[own])]
+        partners = torch.cat([own, own, own, behaviour_for_t[anchors]])
         logits = self.match(
-            torch.cat([behaviour, behaviour, behaviour, behaviour[behaviour_for_t]]),  # (4B, 1+3K, W)
-            torch.cat([behaviour_mask, behaviour_mask, behaviour_mask, behaviour_mask[behaviour_for_t]]),
+            behaviour[partners],  # (4n, 1+3K, W)
+            behaviour_mask[partners],
             torch.cat([t for t, _ in texts]),
             torch.cat([m for _, m in texts]),
-        )  # (4B,)
-        labels = torch.cat([torch.ones(b), torch.zeros(3 * b)]).to(logits.device)
-        loss = F.binary_cross_entropy_with_logits(logits, labels)
+        )  # (4n,)
+        labels = torch.cat([torch.ones(n), torch.zeros(3 * n)]).to(logits.device)
+        loss = F.binary_cross_entropy_with_logits(logits.float(), labels)
         accuracy = ((logits > 0).float() == labels).float().mean()
         return loss, accuracy
 
@@ -252,8 +277,8 @@ class TGDT(nn.Module):
     def _enqueue(self, text_feat: torch.Tensor, behaviour_feat: torch.Tensor, ids: torch.Tensor) -> None:
         n, ptr, q = len(ids), int(self.queue_ptr), self.cfg.queue_size
         idx = (ptr + torch.arange(n, device=ids.device)) % q
-        self.text_queue[:, idx] = text_feat.t()
-        self.behaviour_queue[:, idx] = behaviour_feat.t()
+        self.text_queue[:, idx] = text_feat.t().to(self.text_queue.dtype)  # autocast may hand in bf16
+        self.behaviour_queue[:, idx] = behaviour_feat.t().to(self.behaviour_queue.dtype)
         self.id_queue[0, idx] = ids
         self.queue_ptr[0] = (ptr + n) % q
 

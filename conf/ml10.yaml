@@ -1,0 +1,43 @@
+# TG-DT on ml10: 10 training tasks, 5 held-out (zero-shot) tasks; success rate is logged too.
+# The default budget is sized for 2 CPU cores (see conf/README.md for what differs from the
+# paper and conf/paper/ for the paper's settings). Run: tgdt fit --config conf/ml10.yaml
+seed_everything: 0
+data:
+  class_path: tgdt.data.datamodule.ML10DataModule
+  init_args:
+    quality: medium          # expert | medium | mixed
+    context_length: 20       # K, as the paper
+    batch_size: 16           # segments per batch
+    segments_per_trajectory: 2
+    steps_per_epoch: 500
+model:
+  width: 128
+  layers: 3
+  heads: 1
+  dropout: 0.1
+  attention_dropout: 0.0     # paper 0.1: random numbers are slow on CPU
+  tbm_anchors: 8
+  tbc: true
+  tbm: true
+  text: true
+  lr: 1.0e-4
+  weight_decay: 1.0e-4
+  warmup_steps: 1000         # paper 10k, over 5000+ iterations of 16 segments per task
+  eval_episodes: 50
+trainer:
+  max_steps: 2000
+  check_val_every_n_epoch: 2 # zero-shot evaluation every 1000 steps
+  num_sanity_val_steps: 0
+  precision: 32-true
+  log_every_n_steps: 50
+  default_root_dir: runs/tgdt/ml10
+  logger:
+    class_path: lightning.pytorch.loggers.CSVLogger
+    init_args:
+      save_dir: runs/tgdt/ml10
+      name: ""
+  callbacks:
+    - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+      init_args:
+        save_last: true
+        save_top_k: 0

@@ -1,0 +1,160 @@
+"""Zero-shot evaluation: every test task from its description alone, all episodes rolled out at once.
+
+The one evaluation path of tgdt (the validation loop during ``tgdt fit``, ``tgdt test``, the
+benchmarks and, later, the baselines): a test task is given only as the description whose
+statistics are inferred from the *training* tasks (:func:`tgdt.tasks.describe_test_task`), the
+return-to-go starts at that description's expected return, and there is no test-task data and no
+adaptation. ``episodes`` episodes of each task run side by side in one gymnasium vector env, with one
+batched policy call per step.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Mapping, Protocol, Sequence
+
+import numpy as np
+
+from tgdt.tasks import TaskStats, TaskSuite, describe_test_task
+
+
+@dataclass(frozen=True)
+class ZeroShotTask:
+    task: int
+    description: str
+    target_return: float  # the description's expected return: DT's initial return-to-go
+
+
+class BatchedPolicy(Protocol):
+    def reset(self) -> None: ...
+    def act(self, observations: np.ndarray, rewards: np.ndarray | None = None) -> np.ndarray: ...
+
+
+def zero_shot_tasks(suite: TaskSuite, train_stats: Mapping[int, TaskStats], tasks: Sequence[int] | None = None) -> list[ZeroShotTask]:
+    """The test tasks (or ``tasks``, which must be test tasks) with their training-inferred descriptions."""
+    tasks = list(suite.test_tasks if tasks is None else tasks)
+    for t in tasks:
+        if t not in suite.test_tasks:
+            raise ValueError(f"task {t} is not a test task of {suite.name}; test tasks: {list(suite.test_tasks)}")
+    out = []
+    for t in tasks:
+        d = describe_test_task(suite, t, train_stats)
+        out.append(ZeroShotTask(t, d.text, d.expected_return))
+    return out
+
+
+def evaluate(
+    make_policy: Callable[[list[str], list[float]], BatchedPolicy],
+    suite: TaskSuite,
+    tasks: Sequence[ZeroShotTask],
+    episodes: int = 50,
+    seed: int = 0,
+    progress: bool = False,
+) -> dict:
+    """Roll out ``episodes`` episodes of every task at once; per-task and mean returns (and success)."""
+    import gymnasium
+
+    if episodes < 1:
+        raise ValueError(f"episodes must be positive, got {episodes}")
+    slots = [(t, e) for t in tasks for e in range(episodes)]
+    metaworld = suite.family == "metaworld"
+
+    def factory(task: int, episode: int):
+        # Meta-World: episode e of a task runs goal variation e % 50, as the datasets do
+        return lambda: suite.make_env(task, **({"goal": episode % 50} if metaworld else {}))
+
+    envs = gymnasium.vector.SyncVectorEnv(
+        [factory(t.task, e) for t, e in slots], autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP
+    )
+    policy = make_policy([t.description for t, _ in slots], [t.target_return for t, _ in slots])
+    policy.reset()
+    observations, _ = envs.reset(seed=[seed + i for i in range(len(slots))])
+    n = len(slots)
+    returns, lengths = np.zeros(n), np.zeros(n, dtype=int)
+    success, alive = np.zeros(n), np.ones(n, dtype=bool)
+    rewards = None
+    with _bar(progress, suite.episode_length, f"zero-shot {suite.name}: {len(tasks)} tasks x {episodes} episodes") as bar:
+        while alive.any():
+            actions = policy.act(observations, rewards)
+            observations, rewards, terminated, truncated, info = envs.step(actions)
+            returns += np.where(alive, rewards, 0.0)
+            lengths += alive
+            if metaworld:
+                success = np.maximum(success, np.where(alive, info["success"], 0.0))
+            alive &= ~(terminated | truncated)  # a finished env restarts (SAME_STEP); its new episode is not counted
+            bar()
+    envs.close()
+    return summarise(suite, tasks, episodes, seed, returns, lengths, success if metaworld else None)
+
+
+def summarise(suite, tasks, episodes, seed, returns, lengths, success) -> dict:
+    per_task = {}
+    for i, t in enumerate(tasks):
+        r = returns[i * episodes : (i + 1) * episodes]
+        entry = {
+            "description": t.description,
+            "target_return": t.target_return,
+            "mean_return": float(r.mean()),
+            "std_return": float(r.std()),
+            "mean_length": float(lengths[i * episodes : (i + 1) * episodes].mean()),
+            "returns": [round(float(x), 3) for x in r],
+        }
+        if success is not None:
+            entry["success_rate"] = float(success[i * episodes : (i + 1) * episodes].mean())
+        per_task[str(t.task)] = entry
+    result = {
+        "benchmark": suite.name,
+        "episodes_per_task": episodes,
+        "seed": seed,
+        "mean_return": float(np.mean([v["mean_return"] for v in per_task.values()])),
+        "tasks": per_task,
+    }
+    if success is not None:
+        result["success_rate"] = float(np.mean([v["success_rate"] for v in per_task.values()]))
+    return result
+
+
+def write_result(result: dict, path: str | Path) -> Path:
+    """Write ``result`` as JSON, atomically (a crash leaves the old file or none, never half of one)."""
+    from tgdt.utils.io import atomic_path
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(result, indent=2) + "\n")
+    return path
+
+
+def format_result(result: dict) -> str:
+    """A short table: one line per task, then the mean."""
+    lines = [f"zero-shot {result['benchmark']}, {result['episodes_per_task']} episodes per task (seed {result['seed']})"]
+    for task, v in result["tasks"].items():
+        extra = f"  success {v['success_rate']:.0%}" if "success_rate" in v else ""
+        lines.append(f"  task {task:>3}: return {v['mean_return']:9.1f} +- {v['std_return']:7.1f}  (target {v['target_return']:.1f}){extra}")
+    extra = f", success {result['success_rate']:.0%}" if "success_rate" in result else ""
+    lines.append(f"  mean return {result['mean_return']:.1f}{extra}")
+    return "\n".join(lines)
+
+
+class _bar:
+    """A rich progress bar over environment steps (or nothing)."""
+
+    def __init__(self, enabled: bool, total: int, description: str):
+        self.enabled, self.total, self.description = enabled, total, description
+
+    def __enter__(self):
+        if not self.enabled:
+            return lambda: None
+        from rich.progress import Progress
+
+        self.progress = Progress(transient=True)
+        self.progress.start()
+        job = self.progress.add_task(self.description, total=self.total)
+        return lambda: self.progress.advance(job)
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self.progress.stop()
+        return False

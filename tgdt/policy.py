@@ -1,0 +1,118 @@
+"""A trained TG-DT as a policy: give it a description, then ``reset()`` and ``act(observation)``.
+
+    policy = TGDTPolicy.from_checkpoint("last.ckpt", "Run forward at around 1.5 m/s ...", target_return=-30)
+    observation, _ = env.reset()
+    policy.reset()
+    while not done:
+        action = policy.act(observation, reward)   # reward: what the previous action earned (None first)
+        observation, reward, terminated, truncated, _ = env.step(action)
+
+The policy keeps its own context, as the Decision Transformer does at test time: the last K steps
+of (return-to-go, state, action), left-padded at the start of an episode. The return-to-go starts
+at ``target_return`` and drops by each reward it is told. It also runs N environments at once
+(one description per environment), which is how :mod:`tgdt.evaluation` rolls out every episode of
+every test task with one model call per step.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import torch
+
+_EXPECTED_RETURN = re.compile(r"expected return of (-?\d+(?:\.\d+)?)")
+
+
+def target_return_from_text(text: str) -> float | None:
+    """The expected return a templated description quotes ("... yield an expected return of 512.3")."""
+    found = _EXPECTED_RETURN.search(text)
+    return float(found.group(1)) if found else None
+
+
+class TGDTPolicy:
+    """Acts in ``len(texts)`` environments at once; a single string acts in one (no batch axis)."""
+
+    def __init__(self, module, texts: str | Sequence[str], target_returns: float | Sequence[float | None] | None = None):
+        """
+        Args:
+            module: a trained :class:`tgdt.model.lightning.TGDTModule` (with its evaluation context).
+            texts: the task description of each environment, templated or free-form.
+            target_returns: the return-to-go each episode starts from; None takes the expected return
+                the description quotes, else the training tasks' mean expected return.
+        """
+        self.single = isinstance(texts, str)
+        self.texts = [texts] if self.single else list(texts)
+        if not self.texts:
+            raise ValueError("texts is empty; give at least one description")
+        if target_returns is None or isinstance(target_returns, (int, float)):
+            target_returns = [target_returns] * len(self.texts)
+        if len(target_returns) != len(self.texts):
+            raise ValueError(f"got {len(target_returns)} target returns for {len(self.texts)} texts")
+        self.module = module.eval()
+        context = module.evaluation_context
+        if context is None:
+            raise ValueError("the module has no evaluation context (state statistics); train it or load a checkpoint")
+        fallback = float(np.mean([s["expected_return"] for s in context["train_stats"].values()]))
+        self.target_returns = torch.tensor(
+            [t if t is not None else (target_return_from_text(x) or fallback) for t, x in zip(target_returns, self.texts)],
+            dtype=torch.float32,
+        )
+        self.state_mean = torch.as_tensor(context["state_mean"], dtype=torch.float32)
+        self.state_std = torch.as_tensor(context["state_std"], dtype=torch.float32)
+        self.rtg_scale = float(context["rtg_scale"])
+        cfg = module.model.cfg
+        self.k, self.state_dim, self.act_dim = cfg.context_length, cfg.state_dim, cfg.act_dim
+        self.device = next(module.model.parameters()).device
+        self.text, self.text_mask = self._encode_texts()
+        self.reset()
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, texts, target_returns=None, device: str = "cpu") -> TGDTPolicy:
+        from tgdt.model.lightning import TGDTModule
+
+        return cls(TGDTModule.load_from_checkpoint(str(path), map_location=device), texts, target_returns)
+
+    @torch.no_grad()
+    def _encode_texts(self):
+        if not self.module.hparams.text:  # the text-off control reads no text
+            return None, None
+        states, mask, (index,) = self.module.text_encoder.unique(self.texts)
+        text, _ = self.module.model.encoders.encode_text(states.to(self.device), mask.to(self.device))
+        return text[index], mask.to(self.device)[index]  # (N, L, W), (N, L)
+
+    def reset(self) -> None:
+        """Start new episodes in every environment: empty context, return-to-go back to the target."""
+        n = len(self.texts)
+        self.t = 0
+        self.rtg = self.target_returns.clone() / self.rtg_scale  # (N,)
+        self.context = {
+            "states": torch.zeros(n, self.k, self.state_dim),
+            "actions": torch.zeros(n, self.k, self.act_dim),
+            "returns_to_go": torch.zeros(n, self.k, 1),
+            "timesteps": torch.zeros(n, self.k, dtype=torch.long),
+            "mask": torch.zeros(n, self.k, dtype=torch.bool),
+        }
+
+    @torch.no_grad()
+    def act(self, observation: np.ndarray, reward: float | np.ndarray | None = None) -> np.ndarray:
+        """The action for ``observation`` ((obs,) single, (N, obs) batched); ``reward`` is the previous step's."""
+        obs = torch.as_tensor(np.asarray(observation, dtype=np.float32)).reshape(len(self.texts), self.state_dim)
+        if self.t > 0 and reward is not None:
+            self.rtg = self.rtg - torch.as_tensor(np.asarray(reward, dtype=np.float32)).reshape(-1) / self.rtg_scale
+        c = self.context
+        for key in c:  # slide the window one step: the newest step is always last, as in training
+            c[key] = torch.roll(c[key], -1, dims=1)
+        c["states"][:, -1] = (obs - self.state_mean) / self.state_std
+        c["actions"][:, -1] = 0.0  # unknown yet; the causal decoder never lets it reach its own prediction
+        c["returns_to_go"][:, -1, 0] = self.rtg
+        c["timesteps"][:, -1] = self.t
+        c["mask"][:, -1] = True
+        batch = {k: v.to(self.device) for k, v in c.items()}
+        action = self.module.model.decode(batch, self.text, self.text_mask)[:, -1].float().cpu()  # (N, A)
+        c["actions"][:, -1] = action
+        self.t += 1
+        out = action.numpy()
+        return out[0] if self.single else out
