@@ -153,3 +153,16 @@ def test_every_ablation_trains_from_the_cli(switches, tmp_path, tiny_data):
     hparams = torch.load(ckpt, map_location="cpu", weights_only=False)["hyper_parameters"]
     for flag, value in zip(switches[::2], switches[1::2]):
         assert hparams[flag.removeprefix("--model.")] is (value == "true")
+
+
+def test_validate_and_test_loops_run_on_the_checkpoint_alone(trained, tmp_path):
+    _, ckpt = trained
+    empty = tmp_path / "no-data"  # the datasets are not needed: the checkpoint carries the context
+    for command in ("validate", "test"):
+        out = tmp_path / command
+        assert main([command, "--config", str(REPO / "conf" / "cheetah_dir.yaml"), "--ckpt_path", str(ckpt),
+                     "--data.init_args.data_root", str(empty), "--trainer.default_root_dir", str(out),
+                     "--trainer.logger.init_args.save_dir", str(out), *TINY]) == 0
+        split = "val" if command == "validate" else "test"
+        assert list(out.glob(f"**/zero_shot/{split}_step*.json")), command
+    assert not empty.exists()
