@@ -75,3 +75,13 @@ def test_tasks_fills_test_descriptions_from_training_datasets(tmp_path, monkeypa
     assert "episode length of 20, and yield an expected return of 60.0. This demonstration yields a return of 60.0." in result.stdout
     missing = _tgdt("tasks", "--benchmark", "cheetah_dir", "--from-data", "medium")
     assert missing.returncode == 2 and "no complete dataset tgdt/cheetah_dir/medium/task-00-v0" in missing.stderr
+
+
+def test_fit_with_a_bad_option_value_says_so_in_one_line(capsys, tmp_path):
+    from pathlib import Path
+
+    config = Path(__file__).resolve().parents[1] / "conf" / "cheetah_vel.yaml"
+    assert main(["fit", "--config", str(config), "--data.init_args.quality", "best",
+                 "--trainer.default_root_dir", str(tmp_path), "--trainer.logger.init_args.save_dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == "tgdt fit: error: unknown quality 'best'; qualities: expert, medium, mixed"

@@ -84,17 +84,26 @@ def test_fit_trains_evaluates_zero_shot_and_writes_a_self_contained_checkpoint(t
     assert any(k.startswith("model.encoders_m.") for k in checkpoint["state_dict"])  # momentum encoders are
 
 
-def test_checkpoint_round_trip_gives_identical_actions(trained):
-    _, ckpt = trained
-    a = TGDTModule.load_from_checkpoint(str(ckpt))
-    b = TGDTModule.load_from_checkpoint(str(ckpt))
-    for (name, p), q in zip(a.state_dict().items(), b.state_dict().values()):
-        assert torch.equal(p, q), name
+def test_checkpoint_round_trip_gives_identical_actions(tiny_data, tmp_path):
+    import lightning as L
+
+    from tgdt.data.datamodule import CheetahDirDataModule
+
+    torch.manual_seed(0)
+    data = CheetahDirDataModule(quality="expert", batch_size=4, steps_per_epoch=3, context_length=5,
+                                data_root=str(tiny_data), collect_missing=False)
+    module = TGDTModule(state_dim=17, act_dim=6, context_length=5, width=16, layers=1, tbm_anchors=2, warmup_steps=1)
+    trainer = L.Trainer(max_steps=3, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, limit_val_batches=0, accelerator="cpu")
+    trainer.fit(module, data)
+    trainer.save_checkpoint(tmp_path / "model.ckpt")
+    loaded = TGDTModule.load_from_checkpoint(str(tmp_path / "model.ckpt"))
+    assert loaded.evaluation_context == module.evaluation_context
     text = "Run backward as fast as you can."
-    pa, pb = TGDTPolicy(a, text, target_returns=100.0), TGDTPolicy(b, text, target_returns=100.0)
-    obs = np.random.default_rng(0).normal(size=(6, 17)).astype(np.float32)
+    trained_policy, loaded_policy = TGDTPolicy(module, text, 100.0), TGDTPolicy(loaded, text, 100.0)
+    obs = np.random.default_rng(0).normal(size=(25, 17)).astype(np.float32)  # longer than the context
     for t, o in enumerate(obs):
-        assert np.array_equal(pa.act(o, 1.0 if t else None), pb.act(o, 1.0 if t else None))
+        assert np.array_equal(trained_policy.act(o, 1.0 if t else None), loaded_policy.act(o, 1.0 if t else None))
 
 
 def test_policy_api_runs_a_free_form_description_in_the_environment(trained):

@@ -22,9 +22,17 @@ LIGHTNING_COMMANDS = ("fit", "validate", "test")
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in LIGHTNING_COMMANDS and not _checkpoint_only_test(argv):
+        import os
+
         from tgdt.lightning_cli import run
 
-        run(argv)
+        try:
+            run(argv)
+        except (ValueError, FileNotFoundError) as err:  # bad option values: one line (TGDT_DEBUG=1: traceback)
+            if os.environ.get("TGDT_DEBUG"):
+                raise
+            print(f"tgdt {argv[0]}: error: {_one_line(err)}", file=sys.stderr)
+            return 2
         return 0
     parser = _build_parser()
     args = parser.parse_args(argv)
@@ -127,6 +135,13 @@ def _run_data_info(args: argparse.Namespace) -> int:
         table.add_row(d["family"], d["quality"], str(d["task"]), str(d["episodes"]), str(d["steps"]), d["registry_version"])
     Console().print(table)
     return 0
+
+
+def _one_line(err: Exception) -> str:
+    """Our own message out of jsonargparse's report (it lists every class a value failed to build)."""
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    ours = [line[2:] for line in lines if line.startswith("- ") and "NoneType" not in line]
+    return ours[0] if ours else lines[0]
 
 
 def _checkpoint_only_test(argv: list[str]) -> bool:
