@@ -22,11 +22,11 @@ model:
   text: true
   lr: 1.0e-4
   weight_decay: 1.0e-4
-  warmup_steps: 1000         # paper 10k, over 5000+ iterations of 16 segments per task
+  warmup_steps: 1000         # paper 10k over 5000 iterations; here the whole run warms up
   eval_episodes: 50
 trainer:
-  max_steps: 2000
-  check_val_every_n_epoch: 2 # zero-shot evaluation every 1000 steps
+  max_steps: 1000
+  check_val_every_n_epoch: 2 # zero-shot evaluation at the end (step 1000)
   num_sanity_val_steps: 0
   precision: 32-true
   log_every_n_steps: 50

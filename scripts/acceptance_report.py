@@ -2,7 +2,7 @@
 
     python scripts/acceptance_report.py --out results/tgdt_zero_shot.json
 
-For every benchmark and variant under runs/acceptance/, the final evaluation (step 2000) of each
+For every benchmark and variant under runs/acceptance/, the final evaluation (step 1000, the default config's end) of each
 seed: mean test return over the test tasks, then the mean and the (population) standard deviation
 over seeds. Beside them, the mean return of the offline dataset itself on the same test tasks
 (the test tasks' own data, read here for the comparison only; no model ever sees it).
@@ -33,7 +33,7 @@ def dataset_test_return(benchmark: str, quality: str) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", default=str(ROOT / "runs" / "acceptance"))
-    parser.add_argument("--step", type=int, default=2000, help="the evaluation to report (the final one)")
+    parser.add_argument("--step", type=int, default=1000, help="the evaluation to report (the default config's last)")
     parser.add_argument("--out", default=str(ROOT / "results" / "tgdt_zero_shot.json"))
     args = parser.parse_args()
 

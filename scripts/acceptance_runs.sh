@@ -3,14 +3,14 @@
 #   scripts/acceptance_runs.sh cheetah_vel:full:0 cheetah_vel:text_off:0 ...
 # Each run is `tgdt fit --config conf/<benchmark>.yaml` with only the seed (and, for text_off,
 # --model.text false) changed, in runs/acceptance/<benchmark>/<variant>/seed<seed>. A run whose
-# final evaluation exists is skipped, so the script can be restarted. scripts/acceptance_report.py
+# final evaluation (step 1000) exists is skipped, so the script can be restarted. scripts/acceptance_report.py
 # collects the results.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 for spec in "$@"; do
   IFS=: read -r benchmark variant seed <<<"$spec"
   out=runs/acceptance/$benchmark/$variant/seed$seed
-  if compgen -G "$out/version_*/zero_shot/val_step2000.json" >/dev/null; then echo "skip $spec (done)"; continue; fi
+  if compgen -G "$out/version_*/zero_shot/val_step1000.json" >/dev/null; then echo "skip $spec (done)"; continue; fi
   case $variant in
     full) extra=() ;;
     text_off) extra=(--model.text false) ;;
