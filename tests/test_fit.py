@@ -137,6 +137,12 @@ def test_target_return_is_read_from_a_templated_description():
         zero_shot_tasks(suite, stats, [0])
 
 
+def test_eval_tasks_narrows_the_validation_loop(tmp_path, tiny_data):
+    out, _ = _fit(tmp_path, tiny_data, "--model.eval_tasks", "[1]")
+    [result] = out.glob("**/zero_shot/val_step*.json")
+    assert list(__import__("json").loads(result.read_text())["tasks"]) == ["1"]
+
+
 def test_checkpoint_only_test_command_writes_json(trained, tmp_path, capsys):
     _, ckpt = trained
     out = tmp_path / "result.json"
@@ -173,5 +179,6 @@ def test_validate_and_test_loops_run_on_the_checkpoint_alone(trained, tmp_path):
                      "--data.init_args.data_root", str(empty), "--trainer.default_root_dir", str(out),
                      "--trainer.logger.init_args.save_dir", str(out), *TINY]) == 0
         split = "val" if command == "validate" else "test"
-        assert list(out.glob(f"**/zero_shot/{split}_step*.json")), command
+        [result] = out.glob(f"**/zero_shot/{split}_step*.json")
+        assert set(__import__("json").loads(result.read_text())["tasks"]) == {"0", "1"}, command
     assert not empty.exists()

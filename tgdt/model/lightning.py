@@ -167,7 +167,8 @@ class TGDTModule(L.LightningModule):
 
         from tgdt.evaluation import format_result, write_result
 
-        result = self.zero_shot([int(t) for t in tasks])
+        # the data module hands over every test task; eval_tasks narrows them
+        result = self.zero_shot(self.hparams.eval_tasks if self.hparams.eval_tasks is not None else [int(t) for t in tasks])
         result["global_step"] = int(self.global_step)
         self.last_evaluation = result
         self.log(f"{split}/return", result["mean_return"], batch_size=1)
