@@ -92,7 +92,8 @@ def main() -> None:
 
     result["training_steps_per_s"]["tgdt_full"] = training_rate(tgdt_step(True), batches)
     result["training_steps_per_s"]["tgdt_text_off"] = training_rate(tgdt_step(False), batches)
-    module.hparams.text, module.use_tbc, module.use_tbm = hp.text, hp.tbc and hp.text, hp.tbm and hp.text
+    # the timed steps trained and toggled the module: evaluate the checkpoint as it was saved
+    module = TGDTModule.load_from_checkpoint(args.ckpt, map_location="cpu")
 
     config = DecisionTransformerConfig(state_dim=module.model.cfg.state_dim, act_dim=module.model.cfg.act_dim,
                                        hidden_size=hp.width, n_layer=hp.layers, n_head=hp.heads, n_inner=4 * hp.width,
@@ -111,6 +112,7 @@ def main() -> None:
         hf_optimizer.step()
 
     result["training_steps_per_s"]["hf_decision_transformer"] = training_rate(hf_step, batches)
+    result["evaluated_model"] = "text-off control" if not module.hparams.text else "TG-DT (text)"
     result["hf_decision_transformer"] = {"hidden_size": hp.width, "n_layer": hp.layers, "n_head": hp.heads,
                                          "parameters": sum(p.numel() for p in hf.parameters())}
 

@@ -7,6 +7,7 @@
 # collects the results.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+command -v tgdt >/dev/null || { echo "tgdt is not on PATH: activate the environment tgdt is installed in" >&2; exit 2; }
 for spec in "$@"; do
   IFS=: read -r benchmark variant seed <<<"$spec"
   out=runs/acceptance/$benchmark/$variant/seed$seed
