@@ -86,7 +86,6 @@ class TGDTModule(L.LightningModule):
         )
         # set from the data module at setup, or from a checkpoint; see tgdt.data.datamodule
         self.evaluation_context: dict | None = None
-        self.last_evaluation: dict | None = None
         self.use_tbc, self.use_tbm = tbc and text, tbm and text
         self.train_metrics = torch.nn.ModuleDict(
             {k: MeanMetric() for k in ("loss", "loss_tbc", "loss_tbm", "loss_dt", "tbm_accuracy", "recall_at_1")}
@@ -170,7 +169,6 @@ class TGDTModule(L.LightningModule):
         # the data module hands over every test task; eval_tasks narrows them
         result = self.zero_shot(self.hparams.eval_tasks if self.hparams.eval_tasks is not None else [int(t) for t in tasks])
         result["global_step"] = int(self.global_step)
-        self.last_evaluation = result
         self.log(f"{split}/return", result["mean_return"], batch_size=1)
         for task, entry in result["tasks"].items():
             self.log(f"{split}/return/{task}", entry["mean_return"], batch_size=1)
