@@ -23,7 +23,6 @@ import platform
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 
 

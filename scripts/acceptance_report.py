@@ -1,82 +1,199 @@
-"""Collect the zero-shot results of scripts/acceptance_runs.sh into one JSON and a Markdown table.
+"""Collect the zero-shot results of scripts/acceptance_runs.sh into one JSON, a Markdown table and learning curves.
 
-    python scripts/acceptance_report.py --out results/tgdt_zero_shot.json
+    python scripts/acceptance_report.py                       # runs/acceptance -> results/tgdt_zero_shot.{json,md,png}
+    python scripts/acceptance_report.py --runs runs/tuning/lr5e-4_wu100 --out results/tuning/lr5e-4_wu100.json
 
-For every benchmark and variant under runs/acceptance/, the final evaluation (step 1000, the default config's end) of each
-seed: mean test return over the test tasks, then the mean and the (population) standard deviation
-over seeds. Beside them, the mean return of the offline dataset itself on the same test tasks
-(the test tasks' own data, read here for the comparison only; no model ever sees it).
+For every benchmark and variant under --runs, each seed's *last* evaluation (the checkpoint the run
+ends with: no step is chosen by its return): mean return over the evaluated tasks (the test tasks,
+or the held-out training tasks of a val_tasks split), success rate on Meta-World, and TBM's
+per-pair-type ranking accuracies averaged over the run's last 100 logged steps; then mean and
+(population) std over seeds. Beside them: a uniform random policy through the same evaluation
+(same tasks, seeds and episodes) and the offline datasets' own mean return on those tasks (read here
+for the comparison only; no model ever sees test-task data). The learning curves (every evaluation
+of every run) go to a PNG beside the JSON.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
+import os
 import platform
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+TBM_RANKS = ("tbm_rank_other_task_text", "tbm_rank_same_task_text", "tbm_rank_other_task_behaviour")
 
 
-def dataset_test_return(benchmark: str, quality: str) -> float:
+def dataset_return(benchmark: str, quality: str, tasks) -> dict:
     from tgdt import zoo
     from tgdt.data.store import load_task_dataset
     from tgdt.tasks import load_suite
 
     suite = load_suite(benchmark)
     version = zoo.registry_version(suite.family)
-    return float(np.mean([load_task_dataset(suite.family, quality, t, version).returns.mean() for t in suite.test_tasks]))
+    data = [load_task_dataset(suite.family, quality, t, version) for t in tasks]
+    out = {"mean_return": float(np.mean([d.returns.mean() for d in data]))}
+    if suite.family == "metaworld":
+        out["success_rate"] = float(np.mean([np.mean([bool(np.any(e.success)) for e in d.episodes]) for d in data]))
+    return out
+
+
+def random_return(benchmark: str, tasks, episodes: int, seed: int) -> dict:
+    """A uniform random policy through tgdt.evaluation.evaluate: the same tasks, seeds and episodes as the models."""
+    from tgdt.evaluation import ZeroShotTask, evaluate
+    from tgdt.tasks import load_suite
+
+    suite = load_suite(benchmark)
+    act_dim = suite.make_env(tasks[0]).action_space.shape[0]
+
+    class Random:
+        def __init__(self, n):
+            self.n, self.rng = n, np.random.default_rng(seed)
+
+        def reset(self):
+            pass
+
+        def act(self, observations, rewards=None):
+            return self.rng.uniform(-1, 1, size=(self.n, act_dim)).astype(np.float32)
+
+    result = evaluate(lambda texts, targets: Random(len(texts)), suite, [ZeroShotTask(t, "", 0.0) for t in tasks], episodes, seed)
+    return {k: result[k] for k in ("mean_return", "success_rate") if k in result}
+
+
+def tbm_ranks(run: Path) -> dict:
+    """TBM's ranking accuracy per negative type over the run's last 100 logged steps (chance 0.5)."""
+    files = sorted(run.glob("version_*/metrics.csv"))
+    if not files:
+        return {}
+    with open(files[-1]) as f:
+        rows = list(csv.DictReader(f))
+    out = {}
+    for key in (*TBM_RANKS, "train/tbm_accuracy", "train/loss_tbm", "train/tbm_loss_prior"):
+        name = key if key.startswith("train/") else f"train/{key}"
+        values = [float(r[name]) for r in rows if r.get(name) not in (None, "")]
+        if values:
+            out[name.removeprefix("train/")] = float(np.mean(values[-100:]))
+    return out
+
+
+def evaluations(run: Path) -> list[dict]:
+    found = []
+    for path in run.glob("version_*/zero_shot/val_step*.json"):
+        result = json.loads(path.read_text())
+        found.append(result)
+    return sorted(found, key=lambda r: r["global_step"])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", default=str(ROOT / "runs" / "acceptance"))
-    parser.add_argument("--step", type=int, default=1000, help="the evaluation to report (the default config's last)")
     parser.add_argument("--out", default=str(ROOT / "results" / "tgdt_zero_shot.json"))
+    parser.add_argument("--quality", default="medium", help="the dataset quality the runs trained on")
     args = parser.parse_args()
 
-    report = {"machine": f"{platform.machine()}, {__import__('os').cpu_count()} CPU cores, CPU only",
-              "step": args.step, "benchmarks": {}}
-    lines = ["| benchmark | variant | seeds | zero-shot test return per seed | mean | std | dataset (medium) on test tasks |",
-             "|---|---|---|---|---|---|---|"]
-    for bench_dir in sorted(Path(args.runs).iterdir()):
-        if not bench_dir.is_dir():
-            continue
+    from tgdt.utils.io import atomic_path
+
+    out = Path(args.out)
+    previous = json.loads(out.read_text()) if out.exists() else {}
+    report = {"machine": f"{platform.machine()}, {os.cpu_count()} CPU cores, CPU only, {platform.python_version()}",
+              "runs": str(Path(args.runs).resolve().relative_to(ROOT)) if Path(args.runs).resolve().is_relative_to(ROOT) else args.runs,
+              "benchmarks": {}}
+    lines = ["| benchmark | variant | seeds | step | return per seed | mean | std | success | TBM rank (other text / same-task text / other behaviour) | random | dataset |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    curves = {}
+    for bench_dir in sorted(p for p in Path(args.runs).iterdir() if p.is_dir()):
         benchmark = bench_dir.name
-        entry = {"variants": {}}
-        for variant_dir in sorted(bench_dir.iterdir()):
+        entry, tasks, first = {"variants": {}}, None, None
+        for variant_dir in sorted(p for p in bench_dir.iterdir() if p.is_dir()):
             seeds = {}
             for seed_dir in sorted(variant_dir.glob("seed*")):
-                found = sorted(seed_dir.glob(f"version_*/zero_shot/val_step{args.step}.json"))
-                if not found:
+                evals = evaluations(seed_dir)
+                if not (seed_dir / "done.json").exists() or not evals:
                     continue
-                result = json.loads(found[-1].read_text())
-                wall = seed_dir / "wall.json"
+                last = evals[-1]
+                first = first or last
+                tasks = sorted(int(t) for t in last["tasks"])
                 seeds[seed_dir.name.removeprefix("seed")] = {
-                    "mean_return": result["mean_return"],
-                    "per_task": {t: v["mean_return"] for t, v in result["tasks"].items()},
-                    "wall_s": json.loads(wall.read_text())["wall_s"] if wall.exists() else None,
+                    "step": last["global_step"],
+                    "mean_return": last["mean_return"],
+                    **({"success_rate": last["success_rate"]} if "success_rate" in last else {}),
+                    "per_task": {t: v["mean_return"] for t, v in last["tasks"].items()},
+                    "tbm": tbm_ranks(seed_dir),
+                    "wall_s": json.loads((seed_dir / "done.json").read_text()).get("wall_s"),
+                    "curve": [(r["global_step"], r["mean_return"]) for r in evals],
                 }
+                curves.setdefault(benchmark, {}).setdefault(variant_dir.name, []).append(seeds[seed_dir.name.removeprefix("seed")]["curve"])
             if not seeds:
                 continue
             returns = np.array([s["mean_return"] for s in seeds.values()])
-            entry["variants"][variant_dir.name] = {"seeds": seeds, "mean": float(returns.mean()), "std": float(returns.std())}
+            v = {"seeds": seeds, "mean": float(returns.mean()), "std": float(returns.std())}
+            if all("success_rate" in s for s in seeds.values()):
+                v["success_mean"] = float(np.mean([s["success_rate"] for s in seeds.values()]))
+            entry["variants"][variant_dir.name] = v
         if not entry["variants"]:
             continue
-        entry["dataset_medium_test_return"] = dataset_test_return(benchmark, "medium")
-        entry["dataset_expert_test_return"] = dataset_test_return(benchmark, "expert")
+        entry["tasks"] = tasks
+        cached = previous.get("benchmarks", {}).get(benchmark, {})
+        if cached.get("tasks") == tasks and "random" in cached:
+            entry["random"] = cached["random"]
+        else:
+            entry["random"] = random_return(benchmark, tasks, first["episodes_per_task"], first["seed"])
+        entry["dataset"] = {q: dataset_return(benchmark, q, tasks) for q in (args.quality, "expert")}
         report["benchmarks"][benchmark] = entry
         for variant, v in entry["variants"].items():
             per_seed = ", ".join(f"{s['mean_return']:.1f}" for s in v["seeds"].values())
-            lines.append(f"| {benchmark} | {variant} | {len(v['seeds'])} | {per_seed} | {v['mean']:.1f} | {v['std']:.1f} "
-                         f"| {entry['dataset_medium_test_return']:.1f} |")
-    out = Path(args.out)
+            steps = ",".join(sorted({str(s["step"]) for s in v["seeds"].values()}))
+            success = f"{v['success_mean']:.0%}" if "success_mean" in v else ""
+            ranks = [np.mean([s["tbm"].get(k, np.nan) for s in v["seeds"].values()]) for k in TBM_RANKS]
+            rank_text = " / ".join(f"{r:.2f}" for r in ranks) if not np.isnan(ranks).all() else ""
+            data = entry["dataset"][args.quality]
+            data_text = f"{data['mean_return']:.1f}" + (f" ({data['success_rate']:.0%})" if "success_rate" in data else "")
+            rnd = entry["random"]
+            rnd_text = f"{rnd['mean_return']:.1f}" + (f" ({rnd['success_rate']:.0%})" if "success_rate" in rnd else "")
+            lines.append(f"| {benchmark} | {variant} | {len(v['seeds'])} | {steps} | {per_seed} | {v['mean']:.1f} | {v['std']:.1f} "
+                         f"| {success} | {rank_text} | {rnd_text} | {data_text} |")
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(report, indent=2) + "\n")
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    with atomic_path(out) as tmp:
+        tmp.write_text(json.dumps(report, indent=2) + "\n")
+    with atomic_path(out.with_suffix(".md")) as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+    plot_curves(curves, report, out.with_suffix(".png"))
     print("\n".join(lines))
+
+
+def plot_curves(curves: dict, report: dict, path: Path) -> None:
+    """Zero-shot return against training step, one panel per benchmark, a line per seed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from tgdt.utils.io import atomic_path
+
+    if not curves:
+        return
+    fig, axes = plt.subplots(1, len(curves), figsize=(4.2 * len(curves), 3.4), squeeze=False)
+    for ax, (benchmark, variants) in zip(axes[0], curves.items()):
+        for i, (variant, runs) in enumerate(sorted(variants.items())):
+            for j, curve in enumerate(runs):
+                steps, returns = zip(*curve)
+                ax.plot(steps, returns, marker="o", color=f"C{i}", alpha=0.8, label=variant if j == 0 else None)
+        entry = report["benchmarks"][benchmark]
+        for label, value, style in (("dataset", next(iter(entry["dataset"].values()))["mean_return"], "--"),
+                                    ("random", entry["random"]["mean_return"], ":")):
+            ax.axhline(value, color="grey", linestyle=style, label=label)
+        ax.set_title(benchmark)
+        ax.set_xlabel("training step")
+        ax.set_ylabel("zero-shot return")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -1,17 +1,21 @@
 #!/usr/bin/env bash
-# Train and zero-shot-evaluate TG-DT and its text-off control, one run after another.
+# Train and zero-shot-evaluate TG-DT and its controls, one run after another.
 #   scripts/acceptance_runs.sh cheetah_vel:full:0 cheetah_vel:text_off:0 ...
-# Each run is `tgdt fit --config conf/<benchmark>.yaml` with only the seed (and, for text_off,
-# --model.text false) changed, in runs/acceptance/<benchmark>/<variant>/seed<seed>. A run whose
-# final evaluation (step 1000) exists is skipped, so the script can be restarted. scripts/acceptance_report.py
-# collects the results.
+# Each run is `tgdt fit --config conf/<benchmark>.yaml` with only the seed (and the variant's
+# switch, e.g. --model.text false for text_off) changed, in $RUNS/<benchmark>/<variant>/seed<seed>
+# (RUNS defaults to runs/acceptance). EXTRA adds options to every run, e.g. a tuning split:
+#   RUNS=runs/tuning/lr3e-4 EXTRA="--data.init_args.val_tasks [1,9,20] --model.lr 3e-4" scripts/acceptance_runs.sh ...
+# A run that finished (done.json) is skipped, so the script can be restarted.
+# scripts/acceptance_report.py collects the results.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v tgdt >/dev/null || { echo "tgdt is not on PATH: activate the environment tgdt is installed in" >&2; exit 2; }
+RUNS=${RUNS:-runs/acceptance}
+read -r -a extra_all <<<"${EXTRA:-}"
 for spec in "$@"; do
   IFS=: read -r benchmark variant seed <<<"$spec"
-  out=runs/acceptance/$benchmark/$variant/seed$seed
-  if compgen -G "$out/version_*/zero_shot/val_step1000.json" >/dev/null; then echo "skip $spec (done)"; continue; fi
+  out=$RUNS/$benchmark/$variant/seed$seed
+  if [ -f "$out/done.json" ]; then echo "skip $spec (done)"; continue; fi
   case $variant in
     full) extra=() ;;
     text_off) extra=(--model.text false) ;;
@@ -22,9 +26,12 @@ for spec in "$@"; do
   esac
   rm -rf "$out"; mkdir -p "$out"
   start=$(date +%s)
-  tgdt fit --config "conf/$benchmark.yaml" --seed_everything "$seed" "${extra[@]}" \
-    --trainer.default_root_dir "$out" --trainer.logger.init_args.save_dir "$out" \
-    --trainer.enable_progress_bar false > "$out/fit.log" 2>&1
-  echo "{\"wall_s\": $(( $(date +%s) - start ))}" > "$out/wall.json"
-  echo "done $spec in $(( $(date +%s) - start )) s"
+  if tgdt fit --config "conf/$benchmark.yaml" --seed_everything "$seed" "${extra[@]}" "${extra_all[@]}" \
+      --trainer.default_root_dir "$out" --trainer.logger.init_args.save_dir "$out" \
+      --trainer.enable_progress_bar false > "$out/fit.log" 2>&1; then
+    echo "{\"wall_s\": $(( $(date +%s) - start )), \"extra\": \"${EXTRA:-}\", \"machine\": \"$(uname -m), $(nproc) cores, OMP_NUM_THREADS=${OMP_NUM_THREADS:-unset}\"}" > "$out/done.json"
+    echo "done $spec in $(( $(date +%s) - start )) s"
+  else
+    echo "FAILED $spec (see $out/fit.log)" >&2
+  fi
 done

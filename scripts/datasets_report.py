@@ -10,7 +10,6 @@ committed training logs.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 from pathlib import Path

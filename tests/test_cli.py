@@ -36,7 +36,7 @@ def test_tasks_fills_test_descriptions_from_training_statistics(tmp_path):
     result = _tgdt("tasks", "--benchmark", "ml10", "--stats", str(path))
     assert result.returncode == 0, result.stderr
     mean = sum(1000.0 + t for t in (0, 9, 19, 29, 33, 36, 39, 40, 48, 49)) / 10
-    assert f"task 24: This is the handle-press task, which targets pressing a handle down." in result.stdout
+    assert "task 24: This is the handle-press task, which targets pressing a handle down." in result.stdout
     assert f"expected return of {mean:.1f}" in result.stdout
 
 

@@ -123,13 +123,15 @@ def _fake_episode(task: int, length: int, rng, obs_dim=17, act_dim=6, value=None
     obs = rng.normal(size=(length + 1, obs_dim)).astype(np.float32)
     if value is not None:
         obs[:] = value
+    rewards = rng.normal(size=length)
     return Episode(
         observations=obs,
         actions=rng.uniform(-1, 1, size=(length, act_dim)).astype(np.float32),
-        rewards=rng.normal(size=length),
+        rewards=rewards,
         terminations=np.zeros(length, bool),
         truncations=np.r_[np.zeros(length - 1, bool), True],
-        meta={"task": task, "quality": "expert", "description": f"task {task} trajectory"},
+        meta={"task": task, "quality": "expert",
+              "description": f"task {task} trajectory. This demonstration yields a return of {rewards.sum():.1f}."},
     )
 
 
@@ -138,9 +140,9 @@ def test_segments_are_left_padded_with_a_mask():
     episode = _fake_episode(0, 30, rng)
     stream = SegmentStream({0: [episode]}, 20, np.zeros(17), np.ones(17), rtg_scale=10.0, quality="expert", seed=0)
 
-    class StartAt:  # draws episode 0, then start step 25
+    class StartAt:  # draws episode 0, then start step 25 (then the same-task negative's direction)
         def __init__(self):
-            self.values = [0, 25]
+            self.values = [0, 25, 0]
 
         def integers(self, *_):
             return self.values.pop(0)
@@ -275,7 +277,7 @@ def test_segments_per_trajectory_share_a_trajectory_and_tasks_stay_balanced():
     episodes = {t: [_fake_episode(t, 30, rng) for _ in range(4)] for t in range(3)}
     for t, eps in episodes.items():
         for i, e in enumerate(eps):
-            e.meta["description"] = f"task {t} trajectory {i}"
+            e.meta["description"] = f"task {t} trajectory {i}. This demonstration yields a return of {i}.0."
     stream = SegmentStream(episodes, 5, np.zeros(17), np.ones(17), rtg_scale=10.0, quality="expert", seed=0,
                            samples=12, segments_per_trajectory=2)
     samples = list(stream)
@@ -283,7 +285,7 @@ def test_segments_per_trajectory_share_a_trajectory_and_tasks_stay_balanced():
     for a, b in zip(samples[::2], samples[1::2]):
         assert a["description"] == b["description"]  # consecutive pairs: one trajectory
     assert sorted(s["task"] for s in samples) == [0] * 4 + [1] * 4 + [2] * 4
-    with pytest.raises(ValueError, match="segments_per_trajectory must be positive, got 0"):
+    with pytest.raises(ValueError, match="segments_per_trajectory must be a positive integer, got 0"):
         CheetahVelDataModule(segments_per_trajectory=0)
 
 
@@ -292,3 +294,88 @@ def test_evaluation_loaders_hand_over_the_test_tasks_only():
     assert list(dm.val_dataloader()) == [[2, 7, 15, 23, 26]] == list(dm.test_dataloader())
     assert (dm.state_dim, dm.act_dim, dm.context_length) == (17, 6, 20)
     assert dm.evaluation_context() is None  # nothing loaded yet: no statistics to hand out
+
+
+def _stream_of(episodes, **kwargs):
+    return SegmentStream(episodes, 5, np.zeros(17), np.ones(17), rtg_scale=500.0, quality="expert", seed=0, **kwargs)
+
+
+def _with_return(episode, value):
+    episode.rewards = np.full(episode.length, value / episode.length)
+    episode.meta["description"] = f"Run. This demonstration yields a return of {value:.1f}."
+    return episode
+
+
+def test_same_task_negative_quotes_a_visibly_different_return():
+    """Never the trajectory's own text, and at least negative_gap away: a 20-step window can see it."""
+    rng = np.random.default_rng(0)
+    close = {0: [_with_return(_fake_episode(0, 30, rng), r) for r in (512.3, 498.1, 505.0)]}  # medium-like
+    lone = {1: [_with_return(_fake_episode(1, 30, rng), 80.0)]}  # one episode: no other trajectory at all
+    spread = {2: [_with_return(_fake_episode(2, 30, rng), r) for r in (0.0, 40.0, 300.0, 900.0)]}  # mixed-like
+    stream = _stream_of({**close, **lone, **spread}, negative_gap=100.0)
+    quoted = lambda text: float(text.rsplit("return of ", 1)[1].rstrip("."))  # noqa: E731
+    negatives = set(stream.negative_descriptions())
+    seen_up = seen_down = False
+    for _ in range(200):
+        for task, episodes in stream.episodes.items():
+            i = int(rng.integers(len(episodes)))
+            own = episodes[i]
+            negative = stream._other_return_description(task, i, rng)
+            assert negative != own.meta["description"]
+            assert abs(quoted(negative) - own.episode_return) >= 100.0 - 1e-6
+            if task == 2:  # real trajectories far enough exist: one of theirs, verbatim
+                assert negative in {e.meta["description"] for e in episodes}
+            else:  # moved-return texts come from a small set the text encoder caches up front
+                assert negative in negatives
+                seen_up |= quoted(negative) > own.episode_return
+                seen_down |= quoted(negative) < own.episode_return
+    assert seen_up and seen_down
+    assert len(negatives) <= 2 * 4  # 2 per episode of tasks 0 and 1 at most (task 2 needs none)
+
+
+def test_datamodule_precomputes_every_text_a_batch_can_hold(zoo_env, tmp_path):
+    collect("cheetah_dir", "expert", episodes=2, root=tmp_path, progress=False)
+    dm = CheetahDirDataModule(quality="expert", batch_size=8, steps_per_epoch=20, data_root=str(tmp_path))
+    dm.setup("fit")
+    texts = set(dm.descriptions())
+    for batch in dm.train_dataloader():
+        assert set(batch["description"]) <= texts and set(batch["same_task_negative"]) <= texts
+
+
+def test_state_std_is_floored_and_normalised_states_are_clipped_in_training_and_acting():
+    from tgdt.data.normalisation import STATE_CLIP, normalise_states, state_statistics
+
+    rng = np.random.default_rng(0)
+    observations = rng.normal(size=(500, 4)) * np.array([1.0, 2.0, 0.5, 0.0]) + np.array([0, 0, 0, 0.3])  # dim 3 constant
+    mean, std = state_statistics(observations)
+    assert std[3] == pytest.approx(1e-2 * observations.std(0).mean(), rel=1e-4)  # 1e-2 of the typical scale, not 1e-6
+    np.testing.assert_allclose(std[:3], observations[:, :3].std(0), rtol=1e-5)
+    test_state = np.array([0.0, 0.0, 100.0, 0.3 + 5.0])  # a test task moves the constant dim
+    x = normalise_states(test_state, mean, std)
+    assert np.all(np.abs(x) <= STATE_CLIP) and x[2] == STATE_CLIP and x[3] == STATE_CLIP
+    # training segments go through the same function
+    episode = _fake_episode(0, 30, rng)
+    episode.observations[:, 0] = 1e6
+    stream = SegmentStream({0: [episode]}, 20, np.zeros(17, np.float32), np.ones(17, np.float32), rtg_scale=10.0,
+                           quality="expert", seed=0)
+    sample = stream.segment(0, np.random.default_rng(0))
+    assert sample["states"][sample["mask"]][:, 0].max().item() == STATE_CLIP
+    # and so does the policy (a torch tensor path)
+    t = normalise_states(torch.tensor(test_state, dtype=torch.float32), torch.tensor(mean), torch.tensor(std))
+    np.testing.assert_allclose(t.numpy(), x.astype(np.float32), rtol=1e-6)
+
+
+def test_action_targets_stay_inside_the_tanh_range():
+    """Meta-World's actions are clipped to exactly +-1: a tanh head can only reach them at infinity."""
+    from tgdt.data.normalisation import ACTION_LIMIT
+
+    rng = np.random.default_rng(0)
+    episode = _fake_episode(0, 30, rng, act_dim=4, obs_dim=39)
+    episode.actions[::2] = 1.0
+    episode.actions[1::2] = -1.0
+    stream = SegmentStream({0: [episode]}, 20, np.zeros(39), np.ones(39), rtg_scale=10.0, quality="expert", seed=0)
+    for _ in range(10):
+        sample = stream.segment(0, rng)
+        real = sample["actions"][sample["mask"]]
+        assert real.abs().max().item() == pytest.approx(ACTION_LIMIT) and real.abs().max().item() < 1.0
+        assert torch.isfinite(torch.atanh(real)).all()

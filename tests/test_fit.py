@@ -74,7 +74,18 @@ def test_fit_trains_evaluates_zero_shot_and_writes_a_self_contained_checkpoint(t
 
     result = json.loads(result.read_text())
     assert set(result["tasks"]) == {"0", "1"} and len(result["tasks"]["0"]["returns"]) == 2
-    assert np.isfinite(result["mean_return"])
+    # the batched evaluation is the policy acting in the environment: replay task 1's second episode
+    # (reset seed eval_seed + its slot, 3) alone, from the checkpoint, and get the return it logged
+    entry = result["tasks"]["1"]
+    policy = TGDTPolicy.from_checkpoint(ckpt, entry["description"], entry["target_return"])
+    env = load_suite("cheetah_dir").make_env(1)
+    obs, _ = env.reset(seed=3)
+    total, reward, done = 0.0, None, False
+    while not done:
+        obs, reward, terminated, truncated, _ = env.step(policy.act(obs, reward))
+        total, done = total + reward, terminated or truncated
+    assert total == pytest.approx(entry["returns"][1], abs=2e-3)
+    assert result["mean_return"] == pytest.approx(np.mean([np.mean(v["returns"]) for v in result["tasks"].values()]), abs=1e-3)
     checkpoint = torch.load(ckpt, map_location="cpu", weights_only=False)
     context = checkpoint["tgdt"]["evaluation_context"]
     assert context["benchmark"] == "cheetah_dir" and len(context["state_mean"]) == 17
@@ -182,3 +193,45 @@ def test_validate_and_test_loops_run_on_the_checkpoint_alone(trained, tmp_path):
         [result] = out.glob(f"**/zero_shot/{split}_step*.json")
         assert set(__import__("json").loads(result.read_text())["tasks"]) == {"0", "1"}, command
     assert not empty.exists()
+
+
+@pytest.fixture(scope="module")
+def tiny_ml10(tmp_path_factory):
+    """ML10 expert data: 2 short random episodes of each of the 10 training tasks (39-d, 4-d)."""
+    root = tmp_path_factory.mktemp("ml10")
+    suite = load_suite("ml10")
+    rng = np.random.default_rng(0)
+    for task in suite.train_tasks:
+        episodes = []
+        for e in range(2):
+            obs = rng.normal(size=(13, 39)).astype(np.float32)
+            obs[:, 20:] = 0.0  # unused object slots: constant in training, as in Meta-World
+            episodes.append(Episode(
+                observations=obs, actions=np.clip(rng.normal(size=(12, 4)), -1, 1).astype(np.float32),
+                rewards=rng.uniform(0, 10, size=12), terminations=np.zeros(12, bool),
+                truncations=np.r_[np.zeros(11, bool), True], seed=e,
+                meta={"task": task, "quality": "expert", "policy": "synthetic"},
+            ))
+        stats = TaskStats.from_episodes([x.episode_return for x in episodes], [x.length for x in episodes])
+        for x in episodes:
+            x.meta["return"] = x.episode_return
+            x.meta["description"] = describe_trajectory(suite, task, stats, x.episode_return).text
+        write_task_dataset("metaworld", "expert", task, episodes, suite.env_id, {"task": task},
+                           zoo.registry_version("metaworld"), algorithm="synthetic", root=root)
+    return root
+
+
+def test_fit_on_ml10_evaluates_zero_shot_with_success(tmp_path, tiny_ml10):
+    import json
+
+    suite = load_suite("ml10")
+    out = tmp_path / "run"
+    code = main(["fit", "--config", str(REPO / "conf" / "ml10.yaml"), "--data.init_args.quality", "expert",
+                 "--data.init_args.data_root", str(tiny_ml10), "--trainer.default_root_dir", str(out),
+                 "--trainer.logger.init_args.save_dir", str(out), *TINY, "--model.eval_tasks", f"[{suite.test_tasks[0]}]"])
+    assert code == 0
+    [result] = out.glob("**/zero_shot/val_step4.json")
+    result = json.loads(result.read_text())
+    entry = result["tasks"][str(suite.test_tasks[0])]
+    assert entry["mean_length"] == suite.episode_length and 0.0 <= result["success_rate"] <= 1.0
+    assert all(np.isfinite(entry["returns"]))

@@ -22,7 +22,8 @@ def _stream():
                 rewards=rng.normal(size=30),
                 terminations=np.zeros(30, bool),
                 truncations=np.r_[np.zeros(29, bool), True],
-                meta={"task": task, "description": f"Task {task}, trajectory {e}: run at speed {task}."},
+                meta={"task": task, "description": f"Task {task}, trajectory {e}: run at speed {task}. "
+                                                   f"This demonstration yields a return of {e}.0."},
             )
             for e in range(2)
         ]
@@ -41,13 +42,21 @@ def test_every_ablation_trains(switches, text_module):
     module.text_encoder = text_module.text_encoder  # share the loaded MiniLM across cases
     trainer = L.Trainer(max_steps=3, logger=False, enable_checkpointing=False, enable_progress_bar=False,
                         enable_model_summary=False, accelerator="cpu")
-    before = [p.detach().clone() for p in module.model.decoder_blocks.parameters()]
+    model = module.model
+    # what only each loss moves: TBC the projections and temperature, TBM the match head, DT the action head
+    watched = {"tbc": [model.encoders.text_proj.weight, model.encoders.behaviour_proj.weight, model.log_temperature],
+               "tbm": [model.match_head.weight], "dt": [model.action_head[0].weight]}
+    before = {k: [p.detach().clone() for p in v] for k, v in watched.items()}
     trainer.fit(module, DataLoader(_stream(), batch_size=6))
     logged = trainer.callback_metrics
+    tbc = switches.get("tbc", True) and switches.get("text", True)
+    tbm = switches.get("tbm", True) and switches.get("text", True)
     assert "train/loss_dt" in logged and torch.isfinite(logged["train/loss"])
-    assert ("train/loss_tbc" in logged) == (switches.get("tbc", True) and switches.get("text", True))
-    assert ("train/loss_tbm" in logged) == (switches.get("tbm", True) and switches.get("text", True))
-    assert any(not torch.equal(a, b) for a, b in zip(before, module.model.decoder_blocks.parameters()))
+    assert ("train/loss_tbc" in logged) == tbc and ("train/loss_tbm" in logged) == tbm
+    assert ("train/tbm_rank_same_task_text" in logged) == tbm
+    for name, on in (("tbc", tbc), ("tbm", tbm), ("dt", True)):
+        moved = [not torch.equal(a, b) for a, b in zip(before[name], watched[name])]
+        assert all(moved) if on else not any(moved), name
 
 
 def test_text_encoder_accepts_a_local_folder_and_refuses_an_unknown_hub_id(text_module):
@@ -60,3 +69,39 @@ def test_text_encoder_accepts_a_local_folder_and_refuses_an_unknown_hub_id(text_
     torch.testing.assert_close(a, b, atol=1e-3, rtol=0)  # the cache keeps float16
     with pytest.raises(ValueError, match="not-a-user/not-a-model.*local Hugging Face cache"):
         PretrainedTextEncoder("not-a-user/not-a-model")
+
+
+BENCHMARKS = ("cheetah_dir", "cheetah_vel", "ant_dir", "ml10", "ml45")
+
+
+def _longest_descriptions():
+    """Each benchmark's longest description, training and test, with returns of the most digits seen."""
+    from tgdt.tasks import TaskStats, describe_test_task, describe_trajectory, load_suite
+
+    out = {}
+    for name in BENCHMARKS:
+        suite = load_suite(name)
+        stats = {t: TaskStats(500.0, -4512.3) for t in suite.train_tasks}
+        texts = [describe_trajectory(suite, t, stats[t], -4512.3).text for t in suite.train_tasks]
+        texts += [describe_test_task(suite, t, stats).text for t in suite.test_tasks]
+        out[name] = texts
+    return out
+
+
+def test_every_benchmarks_longest_description_reaches_the_encoder_whole(text_module):
+    encoder = text_module.text_encoder
+    longest = {}
+    for name, texts in _longest_descriptions().items():
+        lengths = [len(ids) for ids in encoder.tokenizer(texts)["input_ids"]]
+        text, n = max(zip(texts, lengths), key=lambda x: x[1])
+        _, mask = encoder._encode([text])
+        assert int(mask.sum()) == n, name  # every token, the quoted returns at the end included
+        longest[name] = n
+    assert max(longest.values()) > 128  # the old cut (128 tokens) lost the return clause of these
+
+
+def test_an_over_long_free_form_text_is_cut_with_a_warning(text_module):
+    encoder = text_module.text_encoder
+    with pytest.warns(UserWarning, match="cut to the text encoder's 512"):
+        _, mask = encoder._encode(["run " * 600])
+    assert int(mask.sum()) == 512

@@ -62,11 +62,15 @@ def test_hard_negatives_come_from_other_tasks():
     sim = torch.randn(5, 5)
     sim[0, 1] = 50.0  # the most similar column is the same task: it must never be drawn
     for _ in range(50):
-        picked = hard_negatives(sim, tasks)
-        assert torch.all(tasks[picked] != tasks)
-    # a batch of one task falls back to any other sample, never the sample itself
-    picked = hard_negatives(torch.randn(3, 3), torch.tensor([4, 4, 4]))
-    assert torch.all(picked != torch.arange(3))
+        picked, valid = hard_negatives(sim, tasks)
+        assert torch.all(tasks[picked] != tasks) and valid.all()
+    # a batch of one task has no other-task negative: flagged, never a same-task sample passed off as one
+    picked, valid = hard_negatives(torch.randn(3, 3), torch.tensor([4, 4, 4]))
+    assert not valid.any() and torch.equal(picked, torch.arange(3))
+
+
+def _bce(logits, labels):
+    return [-(y * math.log(torch.sigmoid(x)) + (1 - y) * math.log(1 - torch.sigmoid(x))) for x, y in zip(logits, labels)]
 
 
 def test_tbm_loss_is_the_bce_of_one_positive_and_three_negatives_per_sample(monkeypatch):
@@ -74,21 +78,65 @@ def test_tbm_loss_is_the_bce_of_one_positive_and_three_negatives_per_sample(monk
     model = TGDT(TINY)
     batch = _batch()
     seen = {}
+    logits = torch.tensor([3.0, -1.0, 0.5, 2.0,  -2.0, 1.0, -4.0, 2.5,  1.0, -0.5, -3.0, 0.0,  -1.0, -2.0, 4.0, -6.0])
 
-    def fake_match(behaviour, behaviour_mask, text, text_mask):
-        seen["n"] = behaviour.shape[0]
-        return torch.arange(behaviour.shape[0], dtype=torch.float32) - 6.0
+    def fake_match(tokens, behaviour_mask, text, text_mask):
+        seen["n"] = tokens.shape[0]
+        return logits.clone()
 
     monkeypatch.setattr(model, "match", fake_match)
-    behaviour, _ = model.encoders.encode_behaviour(batch)
     text, text_mask = torch.randn(4, 5, 16), torch.ones(4, 5, dtype=torch.bool)
-    loss, accuracy = model.tbm_loss(batch, behaviour, text, text_mask, torch.randn(4, 3, 16), torch.ones(4, 3, dtype=torch.bool), torch.randn(4, 4))
-    logits = torch.arange(16.0) - 6.0
-    labels = torch.tensor([1.0] * 4 + [0.0] * 12)
-    expected = sum(-(y * math.log(torch.sigmoid(x)) + (1 - y) * math.log(1 - torch.sigmoid(x))) for x, y in zip(logits, labels)) / 16
+    loss, metrics = model.tbm_loss(batch, text, text_mask, torch.randn(4, 3, 16), torch.ones(4, 3, dtype=torch.bool), torch.randn(4, 4))
+    labels = [1.0] * 4 + [0.0] * 12
     assert seen["n"] == 16
-    assert loss.item() == pytest.approx(float(expected), rel=1e-5)
-    assert accuracy.item() == pytest.approx(((logits > 0).float() == labels).float().mean().item())
+    assert loss.item() == pytest.approx(float(sum(_bce(logits, labels)) / 16), rel=1e-5)
+    assert metrics["tbm_accuracy"].item() == pytest.approx(((logits > 0).float() == torch.tensor(labels)).float().mean().item())
+    matched, rows = logits[:4], logits.view(4, 4)
+    # per pair type: accuracy at logit 0, and how often the matched pair outranks that negative (chance 0.5)
+    assert metrics["tbm_accuracy_matched"].item() == pytest.approx(0.75)  # 3.0, 0.5 and 2.0 are > 0, -1.0 is not
+    for row, name in enumerate(("other_task_text", "same_task_text", "other_task_behaviour"), start=1):
+        assert metrics[f"tbm_accuracy_{name}"].item() == pytest.approx((rows[row] <= 0).float().mean().item())
+        assert metrics[f"tbm_rank_{name}"].item() == pytest.approx((matched > rows[row]).float().mean().item())
+    assert metrics["tbm_loss_prior"].item() == pytest.approx(-(0.25 * math.log(0.25) + 0.75 * math.log(0.75)))
+
+
+def test_tbm_ranking_accuracy_is_at_chance_for_a_matcher_that_only_learned_the_prior(monkeypatch):
+    model = TGDT(TINY)
+    monkeypatch.setattr(model, "match", lambda tokens, *a: torch.full((tokens.shape[0],), -1.1))  # logit of 1/4
+    text, mask = torch.randn(4, 5, 16), torch.ones(4, 5, dtype=torch.bool)
+    loss, metrics = model.tbm_loss(_batch(), text, mask, text, mask, torch.randn(4, 4))
+    assert metrics["tbm_accuracy"].item() == pytest.approx(0.75)  # what the old single accuracy read as "fine"
+    assert loss.item() == pytest.approx(metrics["tbm_loss_prior"].item(), abs=1e-3)
+    assert all(metrics[f"tbm_rank_{t}"].item() == 0.0 for t in ("other_task_text", "same_task_text", "other_task_behaviour"))
+
+
+def test_tbm_leaves_out_other_task_pairs_when_the_batch_has_one_task(monkeypatch):
+    model = TGDT(TINY)
+    batch = {**_batch(), "task": torch.tensor([3, 3, 3, 3])}
+    logits = torch.arange(16.0) / 4 - 2
+    monkeypatch.setattr(model, "match", lambda *a: logits.clone())
+    text, mask = torch.randn(4, 5, 16), torch.ones(4, 5, dtype=torch.bool)
+    loss, _ = model.tbm_loss(batch, text, mask, text, mask, torch.randn(4, 4))
+    kept = list(logits[:4]) + list(logits[8:12])  # matched and same-task rows only
+    assert loss.item() == pytest.approx(float(sum(_bce(kept, [1.0] * 4 + [0.0] * 4)) / 8), rel=1e-5)
+
+
+def test_text_behaviour_encoder_reads_the_raw_behaviour_embeddings(monkeypatch):
+    """BLIP's sharing: the matcher gets [CLS] + token embeddings, not the behaviour encoder's output."""
+    torch.manual_seed(0)
+    model = TGDT(TINY).eval()
+    batch = _batch()
+    seen = {}
+    def fake_match(tokens, *rest):
+        seen["x"] = tokens
+        return torch.zeros(tokens.shape[0])
+
+    monkeypatch.setattr(model, "match", fake_match)
+    text, mask = torch.randn(4, 5, 16), torch.ones(4, 5, dtype=torch.bool)
+    model.tbm_loss(batch, text, mask, text, mask, torch.randn(4, 4))
+    raw, _ = model.encoders.behaviour_input(batch)
+    encoded, _ = model.encoders.encode_behaviour(batch)
+    assert torch.equal(seen["x"][:4], raw) and not torch.allclose(seen["x"][:4], encoded)
 
 
 def test_momentum_update_is_an_ema_and_momentum_weights_are_not_optimised():
@@ -148,12 +196,72 @@ def test_forward_gives_every_loss_and_the_text_off_control_ignores_text():
     ts, tm = torch.randn(6, 5, 8), torch.ones(6, 5, dtype=torch.bool)  # 4 descriptions + 2 other-return ones
     out = model(batch, ts, tm, torch.arange(4), torch.tensor([4, 5, 4, 5]))
     assert {"loss_tbc", "loss_tbm", "loss_dt", "tbm_accuracy", "recall_t2b"} <= set(out)
-    sum(out[k] for k in ("loss_tbc", "loss_tbm", "loss_dt")).backward()
-    assert model.encoders.ffn[0].net[0].weight.grad is not None
     model.eval()
     off_a = model(batch, ts, tm, use_tbc=False, use_tbm=False, use_text=False)["loss_dt"]
     off_b = model(batch, torch.randn(4, 5, 8), tm, use_tbc=False, use_tbm=False, use_text=False)["loss_dt"]
     assert off_a.item() == off_b.item()
+
+
+ALIGNMENT_ONLY = ("match_head.weight", "encoders.text_proj.weight", "encoders.behaviour_proj.weight", "log_temperature")
+
+
+@pytest.mark.parametrize("losses", [("loss_tbc",), ("loss_tbm",), ("loss_dt",)])
+def test_alignment_heads_learn_from_tbc_and_tbm_and_not_from_the_dt_loss(losses):
+    """The DT loss alone moves the FFN and decoder; only TBC / TBM reach these (a test TBC/TBM can fail)."""
+    torch.manual_seed(0)
+    model = TGDT(TINY)
+    ts, tm = torch.randn(6, 5, 8), torch.ones(6, 5, dtype=torch.bool)
+    out = model(_batch(), ts, tm, torch.arange(4), torch.tensor([4, 5, 4, 5]))
+    sum(out[k] for k in losses).backward()
+    params = dict(model.named_parameters())
+    grads = {n: params[n].grad for n in ALIGNMENT_ONLY}
+    reached = {n for n, g in grads.items() if g is not None and g.abs().sum() > 0}
+    if losses == ("loss_tbc",):
+        assert reached == {"encoders.text_proj.weight", "encoders.behaviour_proj.weight", "log_temperature"}
+    elif losses == ("loss_tbm",):
+        assert reached == {"match_head.weight"}
+        assert model.cross[0].q.weight.grad.abs().sum() > 0  # through the cross-attention to the text
+    else:
+        assert reached == set()
+
+
+def test_forward_in_eval_mode_changes_no_state():
+    """Evaluating the losses (eval mode) must not move the momentum encoders, queues or temperature."""
+    torch.manual_seed(0)
+    model = TGDT(TINY)
+    with torch.no_grad():
+        model.log_temperature.fill_(math.log(5.0))  # outside the clamp range: a clamp would change it
+        for p in model.encoders.parameters():
+            p.add_(0.1)  # online != momentum, so an EMA step would move the momentum copy
+    model.eval()
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    ts, tm = torch.randn(6, 5, 8), torch.ones(6, 5, dtype=torch.bool)
+    with torch.no_grad():
+        model(_batch(), ts, tm, torch.arange(4), torch.tensor([4, 5, 4, 5]))
+    changed = [k for k, v in model.state_dict().items() if not torch.equal(v, before[k])]
+    assert changed == []
+    model.train()
+    model(_batch(), ts, tm, torch.arange(4), torch.tensor([4, 5, 4, 5]))
+    changed = {k for k, v in model.state_dict().items() if not torch.equal(v, before[k])}
+    assert {"queue_ptr", "text_queue", "log_temperature"} <= changed and any(k.startswith("encoders_m.") for k in changed)
+
+
+def test_weight_decay_applies_to_linear_weights_only():
+    from tgdt.model.lightning import decay_groups
+
+    model = TGDT(TINY)
+    decay, no_decay = decay_groups(model)
+    names = {id(p): n for n, p in model.named_parameters()}
+    decayed = {names[id(p)] for p in decay}
+    kept = {names[id(p)] for p in no_decay}
+    assert "encoders.text_in.weight" in decayed and "match_head.weight" in decayed and "cross.0.q.weight" in decayed
+    assert {"log_temperature", "encoders.cls", "encoders.tokens.timestep.weight", "encoders.text_norm.weight",
+            "encoders.text_in.bias"} <= kept
+    assert all(n.endswith("weight") and "norm" not in n and "timestep" not in n for n in decayed)
+    # every trainable parameter exactly once; the momentum encoders never
+    trainable = {id(p) for p in model.parameters() if p.requires_grad}
+    assert len(decay) + len(no_decay) == len(trainable) == len({id(p) for p in decay + no_decay})
+    assert not any(names[id(p)].startswith("encoders_m.") for p in decay + no_decay)
 
 
 def test_distinct_texts_with_an_index_give_the_losses_of_one_text_per_sample():
@@ -181,20 +289,22 @@ def test_tbm_anchors_build_four_pairs_around_each_chosen_sample(monkeypatch):
     model = TGDT(dataclasses.replace(TINY, tbm_anchors=2))
     batch = _batch()
     seen = {}
+    logits = torch.tensor([2.0, -1.0, 0.5, 1.5, -3.0, 0.25, -0.5, 1.0])
 
-    def fake_match(behaviour, behaviour_mask, text, text_mask):
-        seen["behaviour"], seen["text"] = behaviour, text
-        return torch.zeros(behaviour.shape[0])
+    def fake_match(tokens, behaviour_mask, text, text_mask):
+        seen["behaviour"], seen["text"] = tokens, text
+        return logits.clone()
 
     monkeypatch.setattr(model, "match", fake_match)
-    behaviour, _ = model.encoders.encode_behaviour(batch)
+    behaviour, _ = model.encoders.behaviour_input(batch)
     text = torch.randn(4, 5, 16)
     negative = torch.randn(4, 5, 16)
     mask = torch.ones(4, 5, dtype=torch.bool)
-    loss, _ = model.tbm_loss(batch, behaviour, text, mask, negative, mask, torch.randn(4, 4))
+    loss, _ = model.tbm_loss(batch, text, mask, negative, mask, torch.randn(4, 4))
     assert seen["behaviour"].shape[0] == 8  # 2 anchors x (matched, other-task text, same-task text, other behaviour)
     anchors = [int(torch.nonzero((text == seen["text"][i]).all(-1).all(-1))[0]) for i in range(2)]
     for i, a in enumerate(anchors):
         assert torch.equal(seen["behaviour"][i], behaviour[a]) and torch.equal(seen["text"][4 + i], negative[a])
         assert torch.equal(seen["text"][6 + i], text[a]) and not torch.equal(seen["behaviour"][6 + i], behaviour[a])
-    assert loss.item() == pytest.approx(math.log(2))  # zero logits: BCE log 2 whatever the labels
+    # the first two pairs are the matched ones (label 1), the other six mismatched (label 0)
+    assert loss.item() == pytest.approx(float(sum(_bce(logits, [1.0] * 2 + [0.0] * 6)) / 8), rel=1e-5)

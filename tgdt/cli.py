@@ -108,26 +108,26 @@ def _build_parser() -> argparse.ArgumentParser:
 
 def _run_data_collect(args: argparse.Namespace) -> int:
     import time
-    from pathlib import Path
 
     from tgdt.data.collect import collect
+    from tgdt.utils.io import check_folder
 
+    root = check_folder(args.root, f"--root {args.root}") if args.root else None
     start = time.perf_counter()
     written = collect(args.benchmark, args.quality, seed=args.seed, episodes=args.episodes, tasks=args.tasks,
-                      force=args.force, root=Path(args.root) if args.root else None)
+                      force=args.force, root=root)
     print(f"{len(written)} dataset(s) written in {time.perf_counter() - start:.1f} s")
     return 0
 
 
 def _run_data_info(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from rich.console import Console
     from rich.table import Table
 
     from tgdt.data.store import data_root, list_datasets
+    from tgdt.utils.io import check_folder
 
-    root = Path(args.root) if args.root else data_root()
+    root = check_folder(args.root, f"--root {args.root}") if args.root else data_root()
     table = Table(title=f"tgdt datasets under {root}")
     for column in ("family", "quality", "task", "episodes", "steps", "zoo registry"):
         table.add_column(column)
@@ -152,17 +152,22 @@ def _checkpoint_only_test(argv: list[str]) -> bool:
 def _run_test(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    ckpt = Path(args.ckpt_path)
-    if not ckpt.is_file():
-        raise FileNotFoundError(f"no checkpoint at {ckpt}")
     from tgdt.evaluation import format_result, write_result
+    from tgdt.model.checks import check_evaluation_options
     from tgdt.model.lightning import TGDTModule
+    from tgdt.utils.io import check_folder
 
-    module = TGDTModule.load_from_checkpoint(str(ckpt), map_location=args.device)
+    ckpt = Path(args.ckpt_path)
+    check_evaluation_options(args.tasks, args.episodes, args.seed)  # before the checkpoint loads, not after
+    output = Path(args.output) if args.output else ckpt.with_name(ckpt.stem + ".zero_shot.json")
+    if output.is_dir():
+        raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
+    check_folder(output.parent, f"the folder of --output {output}")
+    module = TGDTModule.from_checkpoint(ckpt, device=args.device)
     result = module.zero_shot(tasks=args.tasks, episodes=args.episodes, seed=args.seed, progress=True)
     result["checkpoint"] = str(ckpt)
     print(format_result(result))
-    out = write_result(result, args.output or ckpt.with_name(ckpt.stem + ".zero_shot.json"))
+    out = write_result(result, output)
     print(f"written to {out}")
     return 0
 

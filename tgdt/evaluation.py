@@ -82,11 +82,27 @@ def evaluate(
             returns += np.where(alive, rewards, 0.0)
             lengths += alive
             if metaworld:
-                success = np.maximum(success, np.where(alive, info["success"], 0.0))
+                success = np.maximum(success, np.where(alive, step_info(info, "success", terminated | truncated), 0.0))
             alive &= ~(terminated | truncated)  # a finished env restarts (SAME_STEP); its new episode is not counted
             bar()
     envs.close()
     return summarise(suite, tasks, episodes, seed, returns, lengths, success if metaworld else None)
+
+
+def step_info(info: dict, key: str, done: np.ndarray) -> np.ndarray:
+    """``info[key]`` of the step just taken, per sub-environment of a SAME_STEP-autoreset vector env.
+
+    A sub-environment that finished on this step has already been reset: its step's info is in
+    ``info["final_info"]`` and ``info`` holds its reset's info (which may lack ``key``). Missing
+    entries read as 0.
+    """
+    value = np.zeros(len(done))
+    if key in info:
+        value = np.where(info.get("_" + key, True), info[key], value)
+    final = info.get("final_info", {})
+    if key in final:
+        value = np.where(done & final.get("_" + key, done), final[key], value)
+    return value.astype(float)
 
 
 def summarise(suite, tasks, episodes, seed, returns, lengths, success) -> dict:

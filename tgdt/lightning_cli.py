@@ -9,12 +9,21 @@ config evaluates a checkpoint on its own (see :func:`tgdt.cli`).
 
 from __future__ import annotations
 
+import argparse
+import logging
+import warnings
+from pathlib import Path
 from typing import Sequence
 
+from lightning.fabric.utilities.exceptions import MisconfigurationException
 from lightning.pytorch.cli import LightningCLI
 
 from tgdt.data.datamodule import OfflineDataModule
+from tgdt.model.checks import check_checkpoint, check_eval_tasks, text_cache_dir
 from tgdt.model.lightning import TGDTModule
+
+# what a refused run may have written into a run folder it created: removed with the folder
+_RUN_FOLDER_LEFTOVERS = {"config.yaml", "hparams.yaml"}
 
 
 class TGDTCLI(LightningCLI):
@@ -22,14 +31,86 @@ class TGDTCLI(LightningCLI):
         for name in ("state_dim", "act_dim", "context_length"):
             parser.link_arguments(f"data.{name}", f"model.{name}", apply_on="instantiate")
 
+    def _parse_ckpt_path(self) -> None:
+        ckpt_path = self.config[self.config.subcommand].get("ckpt_path") if self.config.get("subcommand") else None
+        special = ckpt_path in ("last", "best", "hpc", "registry") or "://" in str(ckpt_path) or str(ckpt_path).startswith("registry:")
+        if ckpt_path and not special:  # a missing, damaged or foreign file: one line, before Lightning starts
+            check_checkpoint(ckpt_path)
+        super()._parse_ckpt_path()
+
+    def _set_seed(self) -> None:
+        seed_log = logging.getLogger("lightning.fabric.utilities.seed")
+        level = seed_log.level
+        seed_log.setLevel(logging.WARNING)  # no "Seed set to 0" line (the seed is in the saved config)
+        try:
+            super()._set_seed()
+        finally:
+            seed_log.setLevel(level)
+
+    def instantiate_trainer(self, **kwargs):
+        # refused before the Trainer starts (and reports its devices), before any data is read or collected
+        if isinstance(self.model, TGDTModule) and hasattr(self.datamodule, "suite"):
+            check_eval_tasks(self.model.hparams.eval_tasks, self.datamodule.suite.test_tasks, self.datamodule.benchmark)
+        if self.subcommand == "fit":
+            text_cache_dir()
+        return super().instantiate_trainer(**kwargs)
+
+    def _run_subcommand(self, subcommand: str) -> None:
+        folders = [Path(self.trainer.default_root_dir)]
+        folders += [Path(logger.log_dir) for logger in self.trainer.loggers if getattr(logger, "log_dir", None)]
+        new = [p for folder in folders for p in _missing_folders(folder)]
+        try:
+            super()._run_subcommand(subcommand)
+        except Exception:  # a refused run leaves no empty run folder behind
+            for folder in sorted(set(new), key=lambda p: len(p.parts), reverse=True):
+                _remove_if_unused(folder)
+            raise
+
+
+def _missing_folders(path: Path) -> list[Path]:
+    """``path`` and those of its parents that do not exist yet."""
+    out = []
+    for p in (path, *path.parents):
+        if p.exists():
+            break
+        out.append(p)
+    return out
+
+
+def _remove_if_unused(folder: Path) -> None:
+    if not folder.is_dir():
+        return
+    content = list(folder.iterdir())
+    if all(p.is_file() and p.name in _RUN_FOLDER_LEFTOVERS for p in content):
+        for p in content:
+            p.unlink()
+        folder.rmdir()
+
 
 def run(argv: Sequence[str]) -> None:
-    TGDTCLI(
-        TGDTModule,
-        OfflineDataModule,
-        subclass_mode_data=True,
-        args=list(argv),
-        seed_everything_default=0,
-        save_config_kwargs={"overwrite": True},
-        parser_kwargs={"prog": "tgdt"},
-    )
+    """Lightning's CLI; a bad command line or option value is a ``ValueError`` (one line in ``tgdt``)."""
+    with warnings.catch_warnings():
+        # tgdt's main() hands the command line over as args: nothing to warn about
+        warnings.filterwarnings("ignore", message="LightningCLI's args parameter")
+        try:
+            TGDTCLI(
+                TGDTModule,
+                OfflineDataModule,
+                subclass_mode_data=True,
+                args=list(argv),
+                seed_everything_default=0,
+                save_config_kwargs={"overwrite": True},
+                parser_kwargs={"prog": "tgdt", "exit_on_error": False},
+            )
+        except argparse.ArgumentError as err:  # jsonargparse: a missing config, an unknown option, a wrong type
+            raise ValueError(f"{_joined(err)} (see tgdt {argv[0] if argv else ''} --help)") from err
+        except MisconfigurationException as err:  # Lightning's own option checks (e.g. --trainer.max_steps -5)
+            raise ValueError(_joined(err)) from err
+
+
+def _joined(err: Exception) -> str:
+    """A multi-line report as one line: its first line, and the second when the first only names the key."""
+    lines = [line.strip().removeprefix("- ") for line in str(err).splitlines() if line.strip()]
+    if not lines:
+        return type(err).__name__
+    return f"{lines[0]} {lines[1]}" if len(lines) > 1 and lines[0].endswith(":") else lines[0]

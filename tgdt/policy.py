@@ -1,6 +1,6 @@
 """A trained TG-DT as a policy: give it a description, then ``reset()`` and ``act(observation)``.
 
-    policy = TGDTPolicy.from_checkpoint("last.ckpt", "Run forward at around 1.5 m/s ...", target_return=-30)
+    policy = TGDTPolicy.from_checkpoint("last.ckpt", "Run forward at around 1.5 m/s ...", target_returns=-30)
     observation, _ = env.reset()
     policy.reset()
     while not done:
@@ -23,6 +23,8 @@ from typing import Sequence
 import numpy as np
 import torch
 
+from tgdt.data.normalisation import normalise_states
+
 _EXPECTED_RETURN = re.compile(r"expected return of (-?\d+(?:\.\d+)?)")
 
 
@@ -30,6 +32,54 @@ def target_return_from_text(text: str) -> float | None:
     """The expected return a templated description quotes ("... yield an expected return of 512.3")."""
     found = _EXPECTED_RETURN.search(text)
     return float(found.group(1)) if found else None
+
+
+def _checked_texts(texts) -> list[str]:
+    """The descriptions as a list; an empty, blank or non-text one is refused, naming its position."""
+    single = isinstance(texts, str)
+    try:
+        items = [texts] if single else list(texts)
+    except TypeError:
+        raise ValueError(f"texts must be a description or a list of descriptions, got {texts!r}") from None
+    if not items:
+        raise ValueError("texts is empty; give at least one description")
+    for i, text in enumerate(items):
+        name = "the description" if single else f"texts[{i}]"
+        if not isinstance(text, str):
+            raise ValueError(f"{name} must be a string, got {text!r}")
+        if not text.strip():
+            raise ValueError(f"{name} must be a task description, not empty or blank, got {text!r}")
+    return items
+
+
+def _checked_target_returns(target_returns, n: int) -> list[float | None]:
+    """One finite number or None per text (one number or None: the same for all)."""
+    import math
+    import numbers
+
+    def number(x) -> bool:
+        return isinstance(x, numbers.Real) and not isinstance(x, bool)
+
+    allowed = "a number, None, or a list of them (one per text)"
+    single = target_returns is None or number(target_returns)
+    if single:
+        values = [target_returns] * n
+    elif isinstance(target_returns, (str, bytes)):
+        raise ValueError(f"target_returns must be {allowed}, got {target_returns!r}")
+    else:
+        try:
+            values = list(target_returns)
+        except TypeError:
+            raise ValueError(f"target_returns must be {allowed}, got {target_returns!r}") from None
+    if len(values) != n:
+        raise ValueError(f"got {len(values)} target returns for {n} texts; give one per text, or one number for all")
+    for i, value in enumerate(values):
+        name = "target_return" if single else f"target_returns[{i}]"
+        if value is not None and not number(value):
+            raise ValueError(f"{name} must be a number or None, got {value!r}")
+        if value is not None and not math.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {value!r}")
+    return [None if v is None else float(v) for v in values]
 
 
 class TGDTPolicy:
@@ -44,13 +94,8 @@ class TGDTPolicy:
                 the description quotes, else the training tasks' mean expected return.
         """
         self.single = isinstance(texts, str)
-        self.texts = [texts] if self.single else list(texts)
-        if not self.texts:
-            raise ValueError("texts is empty; give at least one description")
-        if target_returns is None or isinstance(target_returns, (int, float)):
-            target_returns = [target_returns] * len(self.texts)
-        if len(target_returns) != len(self.texts):
-            raise ValueError(f"got {len(target_returns)} target returns for {len(self.texts)} texts")
+        self.texts = _checked_texts(texts)
+        target_returns = _checked_target_returns(target_returns, len(self.texts))
         self.module = module.eval()
         context = module.evaluation_context
         if context is None:
@@ -73,7 +118,7 @@ class TGDTPolicy:
     def from_checkpoint(cls, path: str | Path, texts, target_returns=None, device: str = "cpu") -> TGDTPolicy:
         from tgdt.model.lightning import TGDTModule
 
-        return cls(TGDTModule.load_from_checkpoint(str(path), map_location=device), texts, target_returns)
+        return cls(TGDTModule.from_checkpoint(path, device=device), texts, target_returns)
 
     @torch.no_grad()
     def _encode_texts(self):
@@ -96,16 +141,44 @@ class TGDTPolicy:
             "mask": torch.zeros(n, self.k, dtype=torch.bool),
         }
 
+    def _check_step(self, observation, reward) -> None:
+        n = len(self.texts)
+        what = "observation" if self.single else "observations"
+        try:
+            obs = np.asarray(observation, dtype=np.float32)
+        except (TypeError, ValueError):
+            raise ValueError(f"{what} must be an array of numbers, got {observation!r}") from None
+        expected = (self.state_dim,) if self.single else (n, self.state_dim)
+        if obs.size != n * self.state_dim or obs.shape[-1:] != (self.state_dim,):
+            per = f"{self.state_dim} values, the model's state_dim"
+            raise ValueError(f"{what} {'has' if self.single else 'have'} shape {obs.shape}, expected {expected}: "
+                             + (per if self.single else f"one row of {per}, for each of the {n} environments"))
+        if not np.isfinite(obs).all():
+            at = tuple(int(i) for i in np.argwhere(~np.isfinite(obs))[0])
+            raise ValueError(f"{what} must be finite, got {obs[at]} at index {at[0] if len(at) == 1 else at}")
+        if reward is None:
+            return
+        try:
+            rewards = np.asarray(reward, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError(f"reward must be a number (or one per environment), got {reward!r}") from None
+        if rewards.size not in (1, n):
+            raise ValueError(f"reward has {rewards.size} values, expected " + ("1" if n == 1 else f"{n} (one per environment) or 1"))
+        if not np.isfinite(rewards).all():
+            i = int(np.argwhere(~np.isfinite(rewards))[0][0])
+            raise ValueError(f"reward must be finite, got {rewards[i]}" + (f" at index {i}" if rewards.size > 1 else ""))
+
     @torch.no_grad()
     def act(self, observation: np.ndarray, reward: float | np.ndarray | None = None) -> np.ndarray:
         """The action for ``observation`` ((obs,) single, (N, obs) batched); ``reward`` is the previous step's."""
+        self._check_step(observation, reward)  # a wrong size or a NaN: one line here, not NaN actions
         obs = torch.as_tensor(np.asarray(observation, dtype=np.float32)).reshape(len(self.texts), self.state_dim)
         if self.t > 0 and reward is not None:
             self.rtg = self.rtg - torch.as_tensor(np.asarray(reward, dtype=np.float32)).reshape(-1) / self.rtg_scale
         c = self.context
         for key in c:  # slide the window one step: the newest step is always last, as in training
             c[key] = torch.roll(c[key], -1, dims=1)
-        c["states"][:, -1] = (obs - self.state_mean) / self.state_std
+        c["states"][:, -1] = normalise_states(obs, self.state_mean, self.state_std)  # as in training
         c["actions"][:, -1] = 0.0  # unknown yet; the causal decoder never lets it reach its own prediction
         c["returns_to_go"][:, -1, 0] = self.rtg
         c["timesteps"][:, -1] = self.t

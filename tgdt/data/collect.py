@@ -162,9 +162,17 @@ def collect(
     if quality not in QUALITIES:
         raise ValueError(f"unknown quality {quality!r}; qualities: {', '.join(QUALITIES)}")
     suite = load_suite(benchmark)
+    if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
+        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if tasks is not None:
+        if not tasks:
+            raise ValueError(f"tasks must be None (every task) or a non-empty list of task ids, got {tasks!r}")
+        tasks = [suite.check_task(t) for t in tasks]
     root = root or data_root()
     version = zoo.registry_version(suite.family)
-    episodes = episodes or EPISODES_PER_TASK[suite.family]
+    episodes = EPISODES_PER_TASK[suite.family] if episodes is None else episodes
     todo = [t for t in (suite.task_ids if tasks is None else tasks) if force or not _complete(suite, quality, t, version, root)]
     if quality != "expert" and todo:  # descriptions quote the expert data's statistics
         collect(benchmark, "expert", seed, episodes, todo, False, root, progress)

@@ -24,12 +24,12 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, IterableDataset, get_worker_info
 
+from tgdt.data.normalisation import ACTION_LIMIT, normalise_states, state_statistics
 from tgdt.data.store import FAMILY_DIMS, QUALITIES, Episode, load_task_dataset
-from tgdt.tasks import load_suite
+from tgdt.tasks import load_suite, with_trajectory_return
 
 # Return-to-go is divided by this before it enters the model (Prompt-DT's scale for MuJoCo).
 RTG_SCALE = {"cheetah_dir": 500.0, "cheetah_vel": 500.0, "ant_dir": 500.0, "metaworld": 1000.0}
-
 
 class SegmentStream(IterableDataset):
     """Task-balanced random segments, ``samples`` per pass (an epoch); every pass draws new ones.
@@ -40,7 +40,7 @@ class SegmentStream(IterableDataset):
 
     def __init__(self, episodes: dict[int, list[Episode]], context_length: int, state_mean: np.ndarray,
                  state_std: np.ndarray, rtg_scale: float, quality: str, seed: int, samples: int = 16_000,
-                 segments_per_trajectory: int = 1):
+                 segments_per_trajectory: int = 1, negative_gap: float | None = None):
         self.episodes = episodes
         self.tasks = sorted(episodes)
         self.k = context_length
@@ -51,6 +51,15 @@ class SegmentStream(IterableDataset):
         self.samples = samples
         self.segments_per_trajectory = segments_per_trajectory
         self._passes = 0
+        self.negative_gap = float(0.2 * rtg_scale if negative_gap is None else negative_gap)
+        if not self.negative_gap > 0:
+            raise ValueError(f"negative_gap must be positive, got {negative_gap}")
+        # each task's episode returns, sorted, for the same-task negatives
+        self._sorted_returns = {}
+        for t, eps in episodes.items():
+            r = np.array([e.episode_return for e in eps], dtype=np.float64)
+            order = np.argsort(r, kind="stable")
+            self._sorted_returns[t] = (r[order], order)
         # return-to-go of every episode, computed once
         self._rtg = {t: [np.cumsum(e.rewards[::-1])[::-1].astype(np.float32) for e in eps] for t, eps in episodes.items()}
 
@@ -80,11 +89,12 @@ class SegmentStream(IterableDataset):
         end = min(start + self.k, episode.length)
         n, pad = end - start, self.k - (end - start)
         obs_dim, act_dim = episode.observations.shape[1], episode.actions.shape[1]
-        states = (episode.observations[start:end] - self.state_mean) / self.state_std
+        states = normalise_states(episode.observations[start:end], self.state_mean, self.state_std)
+        actions = np.clip(episode.actions[start:end], -ACTION_LIMIT, ACTION_LIMIT)
         return {
             # left padding, as in the Decision Transformer: the newest step is always last
             "states": torch.from_numpy(np.concatenate([np.zeros((pad, obs_dim), np.float32), states])),
-            "actions": torch.from_numpy(np.concatenate([np.zeros((pad, act_dim), np.float32), episode.actions[start:end]])),
+            "actions": torch.from_numpy(np.concatenate([np.zeros((pad, act_dim), np.float32), actions])),
             "returns_to_go": torch.from_numpy(
                 np.concatenate([np.zeros(pad, np.float32), self._rtg[task][episode_index][start:end] / self.rtg_scale])[:, None]
             ),
@@ -98,16 +108,49 @@ class SegmentStream(IterableDataset):
             "same_task_negative": self._other_return_description(task, episode_index, rng),
         }
 
-    def _other_return_description(self, task: int, episode_index: int, rng: np.random.Generator, tries: int = 4) -> str:
-        """Of a few random other episodes of ``task``, the description of the one whose return differs most."""
-        episodes = self.episodes[task]
-        if len(episodes) == 1:
-            return episodes[0].meta["description"]
-        own = episodes[episode_index].episode_return
-        others = [int(i) for i in rng.integers(len(episodes) - 1, size=tries)]
-        others = [i + (i >= episode_index) for i in others]  # skip the episode itself
-        best = max(others, key=lambda i: abs(episodes[i].episode_return - own))
-        return episodes[best].meta["description"]
+    def _other_return_description(self, task: int, episode_index: int, rng: np.random.Generator) -> str:
+        """TBM's same-task hard negative: a description of ``task`` quoting a visibly different return.
+
+        "Visibly": at least ``negative_gap`` (return units) from this trajectory's return, so that a
+        20-step window, whose returns-to-go reveal the return only roughly, can tell them apart
+        (512.3 against 498.1 it cannot). A real trajectory of the task that far away when there is
+        one (mixed data), drawn at random; otherwise (a single episode, or medium / expert data
+        whose returns are close together) this trajectory's own description with its return moved
+        at least ``negative_gap`` up or down, at random, to a multiple of ``negative_gap / 2``: a
+        small set of texts per task that the frozen text encoder caches up front
+        (:meth:`negative_descriptions`). Never the trajectory's own description.
+        """
+        own = float(self.episodes[task][episode_index].episode_return)
+        low, high, far = self._far_returns(task, own)
+        if far:
+            order = self._sorted_returns[task][1]
+            j = int(rng.integers(far))
+            other = int(order[j] if j < low else order[high + j - low])
+            return self.episodes[task][other].meta["description"]
+        return with_trajectory_return(self.episodes[task][episode_index].meta["description"],
+                                      self._moved_return(own, bool(rng.integers(2))))
+
+    def _far_returns(self, task: int, own: float) -> tuple[int, int, int]:
+        """Sorted episodes [:low] and [high:] of ``task`` are ``negative_gap`` or more from ``own``; and their count."""
+        returns = self._sorted_returns[task][0]
+        low = int(np.searchsorted(returns, own - self.negative_gap, side="right"))
+        high = int(np.searchsorted(returns, own + self.negative_gap, side="left"))
+        return low, high, low + len(returns) - high
+
+    def _moved_return(self, value: float, up: bool) -> float:
+        step = self.negative_gap / 2
+        return (np.ceil((value + self.negative_gap) / step) if up else np.floor((value - self.negative_gap) / step)) * step
+
+    def negative_descriptions(self) -> list[str]:
+        """Every moved-return negative :meth:`_other_return_description` can produce."""
+        out = set()
+        for task, episodes in self.episodes.items():
+            for e in episodes:
+                if self._far_returns(task, float(e.episode_return))[2]:
+                    continue  # it gets a real trajectory's description
+                for up in (False, True):
+                    out.add(with_trajectory_return(e.meta["description"], self._moved_return(float(e.episode_return), up)))
+        return sorted(out)
 
 
 class OfflineDataModule(L.LightningDataModule):
@@ -122,11 +165,13 @@ class OfflineDataModule(L.LightningDataModule):
         batch_size: int = 16,
         batch_size_per_task: int | None = None,
         segments_per_trajectory: int = 1,
+        negative_gap: float | None = None,
         steps_per_epoch: int = 1000,
         num_workers: int = 0,
         seed: int = 0,
         data_root: str | None = None,
         collect_missing: bool = True,
+        val_tasks: list[int] | None = None,
     ):
         """
         Args:
@@ -138,21 +183,24 @@ class OfflineDataModule(L.LightningDataModule):
             segments_per_trajectory: consecutive samples cut from one trajectory. Its description is
                 then shared, so the text layers run once for several segments (a 2-core speed-up);
                 TBC counts a description's own segments as positives, so no false negatives arise.
+            negative_gap: how far (in return) TBM's same-task negative description is from the
+                trajectory's own return (default: 0.2 x the family's return-to-go scale, 100 on
+                MuJoCo, 200 on Meta-World), so that a 20-step window can tell them apart.
             steps_per_epoch: batches per epoch; each epoch draws new random segments.
             num_workers: DataLoader workers (0 on 2 cores: sampling is cheap).
             seed: seed of the segment stream.
             data_root: dataset root; default ``$TGDT_DATA``, ``$MINARI_DATASETS_PATH`` or ``~/.cache/tgdt/datasets``.
             collect_missing: ``prepare_data`` creates missing datasets from the zoo.
+            val_tasks: training tasks to hold out: the model trains on the other training tasks and
+                the validation loop evaluates these zero-shot (descriptions inferred from the rest).
+                For choosing hyperparameters without ever reading a test task's return.
         """
         super().__init__()
-        if quality not in QUALITIES:
-            raise ValueError(f"unknown quality {quality!r}; qualities: {', '.join(QUALITIES)}")
-        if segments_per_trajectory < 1:
-            raise ValueError(f"segments_per_trajectory must be positive, got {segments_per_trajectory}")
-        if context_length < 1 or batch_size < 1:
-            raise ValueError(f"context_length and batch_size must be positive, got {context_length} and {batch_size}")
+        _check_data_options(locals())  # every bad value in one line, before any data is read or collected
         self.save_hyperparameters()
         self.suite = load_suite(self.benchmark)
+        if val_tasks is not None:
+            self.suite = self.suite.validation_split(val_tasks)
         self.root = Path(data_root) if data_root else None
         self.rtg_scale = RTG_SCALE[self.suite.family]
         if batch_size_per_task is not None:
@@ -177,7 +225,7 @@ class OfflineDataModule(L.LightningDataModule):
 
     def _fitting(self) -> bool:
         """Only fitting reads the datasets; validate / test run on a checkpoint's evaluation context."""
-        trainer = self._trainer if hasattr(self, "_trainer") else None
+        trainer = getattr(self, "trainer", None)  # LightningDataModule.trainer (there is no _trainer)
         return trainer is None or trainer.state.fn in (None, "fit")
 
     def prepare_data(self) -> None:
@@ -192,8 +240,7 @@ class OfflineDataModule(L.LightningDataModule):
         self.train_episodes = {t: self._load(t, self.hparams.quality).episodes for t in self.suite.train_tasks}
         if self.state_mean is None:  # a restored state_dict keeps the statistics it was trained with
             observations = np.concatenate([e.observations for eps in self.train_episodes.values() for e in eps])
-            self.state_mean = observations.mean(0)
-            self.state_std = observations.std(0) + 1e-6
+            self.state_mean, self.state_std = state_statistics(observations)
         if self.train_stats is None:
             self.train_stats = self._training_task_stats()
 
@@ -218,6 +265,8 @@ class OfflineDataModule(L.LightningDataModule):
             "state_std": [float(x) for x in self.state_std],
             "rtg_scale": self.rtg_scale,
             "train_stats": {int(t): dict(s) for t, s in self.train_stats.items()},
+            # held-out training tasks that stand in for the test tasks (None: the real test tasks)
+            "val_tasks": list(self.suite.test_tasks) if self.hparams.val_tasks is not None else None,
             "statistics_from": f"{self.benchmark} training tasks' {self.hparams.quality} data (states) and expert "
                                f"data (task statistics); tasks {list(self.suite.train_tasks)}",
         }
@@ -228,15 +277,22 @@ class OfflineDataModule(L.LightningDataModule):
         return load_task_dataset(self.suite.family, quality, task, zoo.registry_version(self.suite.family), root=self.root)
 
     def train_dataloader(self) -> DataLoader:
-        stream = SegmentStream(self.train_episodes, self.hparams.context_length, self.state_mean, self.state_std,
-                               self.rtg_scale, self.hparams.quality, self.hparams.seed,
-                               samples=self.hparams.steps_per_epoch * self.hparams.batch_size,
-                               segments_per_trajectory=self.hparams.segments_per_trajectory)
-        return DataLoader(stream, batch_size=self.hparams.batch_size, num_workers=self.hparams.num_workers)
+        return DataLoader(self._stream(), batch_size=self.hparams.batch_size, num_workers=self.hparams.num_workers)
+
+    def _stream(self) -> SegmentStream:
+        return SegmentStream(self.train_episodes, self.hparams.context_length, self.state_mean, self.state_std,
+                             self.rtg_scale, self.hparams.quality, self.hparams.seed,
+                             samples=self.hparams.steps_per_epoch * self.hparams.batch_size,
+                             segments_per_trajectory=self.hparams.segments_per_trajectory,
+                             negative_gap=self.hparams.negative_gap)
 
     def descriptions(self) -> list[str]:
-        """Every distinct description of the training data (a frozen text encoder caches them up front)."""
-        return sorted({e.meta["description"] for eps in self.train_episodes.values() for e in eps})
+        """Every distinct text training reads: the descriptions, and TBM's moved-return negatives.
+
+        A frozen text encoder caches them up front, once, instead of a few per step.
+        """
+        own = {e.meta["description"] for eps in self.train_episodes.values() for e in eps}
+        return sorted(own | set(self._stream().negative_descriptions()))
 
     def val_dataloader(self) -> DataLoader:
         """One batch: the test tasks, all evaluated at once by the module's zero-shot rollout."""
@@ -302,3 +358,30 @@ class ML45DataModule(OfflineDataModule):
 
 
 DATAMODULES = {m.benchmark: m for m in (CheetahDirDataModule, CheetahVelDataModule, AntDirDataModule, ML10DataModule, ML45DataModule)}
+
+
+def _check_data_options(options: dict) -> None:
+    """Refuse a bad :class:`OfflineDataModule` option in one line that names its value and what is allowed."""
+    import numbers
+
+    from tgdt.data.store import data_root
+    from tgdt.utils.io import check_folder
+
+    def integer(x) -> bool:
+        return isinstance(x, numbers.Integral) and not isinstance(x, bool)
+
+    if options["quality"] not in QUALITIES:
+        raise ValueError(f"unknown quality {options['quality']!r}; qualities: {', '.join(QUALITIES)}")
+    for name in ("context_length", "batch_size", "batch_size_per_task", "segments_per_trajectory", "steps_per_epoch"):
+        value = options[name]
+        if not (value is None and name == "batch_size_per_task") and not (integer(value) and value > 0):
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    for name in ("num_workers", "seed"):
+        if not (integer(options[name]) and options[name] >= 0):
+            raise ValueError(f"{name} must be an integer >= 0, got {options[name]!r}")
+    if not isinstance(options["collect_missing"], bool):
+        raise ValueError(f"collect_missing must be true or false, got {options['collect_missing']!r}")
+    if options["data_root"]:
+        check_folder(options["data_root"], f"data_root {options['data_root']}", "give the folder of the datasets")
+    else:
+        data_root()  # $TGDT_DATA / $MINARI_DATASETS_PATH naming a file: refused now, not at the first read

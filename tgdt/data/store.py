@@ -35,10 +35,14 @@ FAMILY_DIMS = {"cheetah_dir": (17, 6), "cheetah_vel": (17, 6), "ant_dir": (27, 8
 
 
 def data_root() -> Path:
+    """``$TGDT_DATA``, else ``$MINARI_DATASETS_PATH``, else ``~/.cache/tgdt/datasets``: a folder (or none yet)."""
+    from tgdt.utils.io import check_folder
+
     for var in ("TGDT_DATA", "MINARI_DATASETS_PATH"):
         if os.environ.get(var):
-            return Path(os.environ[var]).expanduser()
-    return Path.home() / ".cache" / "tgdt" / "datasets"
+            return check_folder(os.environ[var], f"{var}={os.environ[var]}", f"point {var} at a folder for the datasets")
+    default = Path.home() / ".cache" / "tgdt" / "datasets"
+    return check_folder(default, f"the data root {default}", "set TGDT_DATA to a folder for the datasets")
 
 
 def dataset_id(family: str, quality: str, task: int) -> str:

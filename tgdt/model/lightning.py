@@ -26,10 +26,42 @@ import lightning as L
 import torch
 from torchmetrics import MeanMetric
 
+from tgdt.model.checks import (
+    check_checkpoint,
+    check_device,
+    check_eval_tasks,
+    check_evaluation_options,
+    check_options,
+    text_cache_dir,
+)
 from tgdt.model.text_encoder import DEFAULT_TEXT_ENCODER, PretrainedTextEncoder
-from tgdt.model.tgdt import TGDT, TGDTConfig
+from tgdt.model.tgdt import TBM_PAIR_TYPES, TGDT, TGDTConfig
+
+__all__ = ["TGDTModule", "decay_groups"]
 
 _FROZEN_PREFIX = "text_encoder.model."  # state_dict keys of the pretrained text encoder
+
+
+def _build_text_encoder(name: str, trainable_layers: int) -> PretrainedTextEncoder:
+    """The pretrained text encoder, loaded without a progress bar; a folder without a model is one line."""
+    from transformers.utils import logging as hf_logging
+
+    bar = hf_logging.is_progress_bar_enabled()
+    hf_logging.disable_progress_bar()
+    try:
+        encoder = PretrainedTextEncoder(name, trainable_layers)
+    except (OSError, ValueError) as err:  # transformers: damaged or missing model or tokenizer files
+        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        raise ValueError(first if repr(name) in first else f"text_encoder {name!r}: cannot load it ({first})") from err
+    finally:
+        if bar:
+            hf_logging.enable_progress_bar()
+    available = getattr(encoder.model.config, "num_hidden_layers", None)
+    if available is not None and trainable_layers > available:
+        raise ValueError(
+            f"text_trainable_layers must be at most {available} (the layers of text encoder {name!r}), got {trainable_layers}"
+        )
+    return encoder
 
 
 class TGDTModule(L.LightningModule):
@@ -76,9 +108,10 @@ class TGDTModule(L.LightningModule):
             eval_seed: seed of the evaluation environments' resets (episode i resets with seed + i).
             eval_tasks: the test tasks to evaluate (None: all of the benchmark's test tasks).
         """
+        check_options(locals())  # every bad value in one line, before anything is built
         super().__init__()
         self.save_hyperparameters()
-        self.text_encoder = PretrainedTextEncoder(text_encoder, text_trainable_layers)
+        self.text_encoder = _build_text_encoder(text_encoder, text_trainable_layers)
         self.model = TGDT(
             TGDTConfig(state_dim=state_dim, act_dim=act_dim, text_width=self.text_encoder.width,
                        context_length=context_length, width=width, layers=layers, heads=heads, dropout=dropout,
@@ -87,9 +120,9 @@ class TGDTModule(L.LightningModule):
         # set from the data module at setup, or from a checkpoint; see tgdt.data.datamodule
         self.evaluation_context: dict | None = None
         self.use_tbc, self.use_tbm = tbc and text, tbm and text
-        self.train_metrics = torch.nn.ModuleDict(
-            {k: MeanMetric() for k in ("loss", "loss_tbc", "loss_tbm", "loss_dt", "tbm_accuracy", "recall_at_1")}
-        )
+        names = ["loss", "loss_tbc", "loss_tbm", "loss_dt", "recall_at_1", "tbm_accuracy", "tbm_loss_prior"]
+        names += [f"tbm_accuracy_{t}" for t in TBM_PAIR_TYPES] + [f"tbm_rank_{t}" for t in TBM_PAIR_TYPES[1:]]
+        self.train_metrics = torch.nn.ModuleDict({k: MeanMetric() for k in names})
 
     def model_step(self, batch: dict) -> dict[str, torch.Tensor]:
         hp = self.hparams
@@ -125,16 +158,18 @@ class TGDTModule(L.LightningModule):
             context = datamodule.evaluation_context()
             if context is not None:
                 self.evaluation_context = context
+        if self.evaluation_context is not None:  # eval_tasks outside the test tasks: refused now, not after training
+            from tgdt.tasks import load_suite
+
+            benchmark = self.evaluation_context["benchmark"]
+            test_tasks = self.evaluation_context.get("val_tasks") or load_suite(benchmark).test_tasks
+            check_eval_tasks(self.hparams.eval_tasks, test_tasks, benchmark)
 
     def on_fit_start(self) -> None:
         datamodule = getattr(self.trainer, "datamodule", None)
         if self.hparams.text and self.text_encoder.frozen and hasattr(datamodule, "descriptions"):
-            import os
-
-            from tgdt.model.text_encoder import TEXT_CACHE
-
             # once, in batches, not a few per step; kept on disk for the next run
-            self.text_encoder.precompute(datamodule.descriptions(), cache_dir=os.environ.get("TGDT_TEXT_CACHE", TEXT_CACHE))
+            self.text_encoder.precompute(datamodule.descriptions(), cache_dir=text_cache_dir())
 
     def zero_shot(self, tasks=None, episodes=None, seed=None, progress=False) -> dict:
         """Evaluate on the test tasks from their descriptions alone; see :mod:`tgdt.evaluation`."""
@@ -142,16 +177,20 @@ class TGDTModule(L.LightningModule):
         from tgdt.policy import TGDTPolicy
         from tgdt.tasks import TaskStats, load_suite
 
+        check_evaluation_options(tasks, episodes, seed)
         if self.evaluation_context is None:
             raise ValueError("no evaluation context: fit with a tgdt data module or load a tgdt checkpoint")
         hp, context = self.hparams, self.evaluation_context
         suite = load_suite(context["benchmark"])
+        if context.get("val_tasks"):  # trained with training tasks held out: those are what it is evaluated on
+            suite = suite.validation_split(context["val_tasks"])
         train_stats = {int(t): TaskStats(**s) for t, s in context["train_stats"].items()}
         todo = zero_shot_tasks(suite, train_stats, tasks if tasks is not None else hp.eval_tasks)
         was_training = self.training
         try:
             return evaluate(lambda texts, targets: TGDTPolicy(self, texts, targets), suite, todo,
-                            episodes or hp.eval_episodes, hp.eval_seed if seed is None else seed, progress)
+                            hp.eval_episodes if episodes is None else episodes, hp.eval_seed if seed is None else seed,
+                            progress)
         finally:
             self.train(was_training)
 
@@ -200,10 +239,45 @@ class TGDTModule(L.LightningModule):
             for key, value in self.text_encoder.model.state_dict().items():
                 checkpoint["state_dict"].setdefault(_FROZEN_PREFIX + key, value)
 
+    @classmethod
+    def from_checkpoint(cls, path, device: str = "cpu") -> TGDTModule:
+        """A tgdt checkpoint loaded onto ``device``; a missing, damaged or foreign file is one ``ValueError`` line."""
+        import io
+
+        map_location = check_device(device)
+        data = check_checkpoint(path)
+        try:
+            return cls.load_from_checkpoint(io.BytesIO(data), map_location=map_location, weights_only=False)
+        except (RuntimeError, KeyError) as err:  # e.g. a state dict that does not fit this tgdt's model
+            raise ValueError(f"{path}: does not load into this tgdt's model ({str(err).strip().splitlines()[0]})") from err
+
     def configure_optimizers(self):
+        """AdamW with two groups, as nanoGPT: weight decay on the matrices of linear layers only.
+
+        Biases, LayerNorm weights, embeddings (timesteps, [CLS]) and the TBC temperature are not
+        decayed: shrinking them towards 0 has no regularising meaning (a temperature pulled to 1,
+        a LayerNorm gain to 0). Linear warm-up of ``warmup_steps``.
+        """
         hp = self.hparams
-        params = [p for p in self.model.optimised_parameters() if p.requires_grad]
-        params += [p for p in self.text_encoder.parameters() if p.requires_grad]
-        optimizer = torch.optim.AdamW(params, lr=hp.lr, weight_decay=hp.weight_decay)
+        decay, no_decay = decay_groups(self)
+        optimizer = torch.optim.AdamW(
+            [{"params": decay, "weight_decay": hp.weight_decay}, {"params": no_decay, "weight_decay": 0.0}], lr=hp.lr
+        )
         warmup = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda step: min(1.0, (step + 1) / max(1, hp.warmup_steps)))
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": warmup, "interval": "step"}}
+
+
+def decay_groups(module: torch.nn.Module) -> tuple[list[torch.nn.Parameter], list[torch.nn.Parameter]]:
+    """The trainable parameters of ``module``, split into (weights of ``nn.Linear``, everything else).
+
+    Shared modules are counted once; frozen ones (the momentum encoders, a frozen text encoder)
+    are left out, as an optimiser must only hold parameters that get gradients.
+    """
+    linear_weights = {id(m.weight) for m in module.modules() if isinstance(m, torch.nn.Linear)}
+    decay, no_decay, seen = [], [], set()
+    for _, p in module.named_parameters():  # named_parameters yields a shared parameter once
+        if not p.requires_grad or id(p) in seen:
+            continue
+        seen.add(id(p))
+        (decay if id(p) in linear_weights else no_decay).append(p)
+    return decay, no_decay

@@ -184,7 +184,7 @@ class TGDT(nn.Module):
         text_u, text_feat_u = self.encoders.encode_text(text_states, text_mask)  # (U, L, W), (U, E)
         text, text_feat, mask = text_u[text_index], text_feat_u[text_index], text_mask[text_index]
         if use_tbc or use_tbm:
-            behaviour, behaviour_feat = self.encoders.encode_behaviour(batch)
+            _, behaviour_feat = self.encoders.encode_behaviour(batch)
             ids = description_ids(batch["description"]).to(text_feat.device)
             sim_b2t = behaviour_feat @ text_feat.t() / self.temperature  # (B, B), in-batch, for TBM sampling
             if use_tbc:
@@ -194,9 +194,10 @@ class TGDT(nn.Module):
             if use_tbm:
                 if negative_index is None:
                     raise ValueError("TBM needs negative_index: the same-task negative description of each sample")
-                out["loss_tbm"], out["tbm_accuracy"] = self.tbm_loss(
-                    batch, behaviour, text, mask, text_u[negative_index], text_mask[negative_index], sim_b2t
+                out["loss_tbm"], metrics = self.tbm_loss(
+                    batch, text, mask, text_u[negative_index], text_mask[negative_index], sim_b2t
                 )
+                out.update(metrics)
         actions = self.decode(batch, text, mask)
         out["loss_dt"] = masked_action_mse(actions, batch["actions"], batch["mask"])
         return out
@@ -204,9 +205,12 @@ class TGDT(nn.Module):
     def tbc_loss(self, batch, text_states, text_mask, text_index, behaviour_feat, text_feat, ids):
         """Eq. (1): symmetric InfoNCE over the batch and the queue, ALBEF soft targets from momentum features."""
         with torch.no_grad():
-            self.log_temperature.clamp_(math.log(0.001), math.log(0.5))
-            self.momentum_update()
-            text_feat_m = self.encoders_m.encode_text(text_states, text_mask)[1][text_index]
+            if self.training:  # evaluation never moves the temperature, the EMA or the queues
+                self.log_temperature.clamp_(math.log(0.001), math.log(0.5))
+                self.momentum_update()
+            # the momentum text features of the descriptions only (TBM's negatives need none)
+            used, inverse = torch.unique(text_index, return_inverse=True)
+            text_feat_m = self.encoders_m.encode_text(text_states[used], text_mask[used])[1][inverse]
             _, behaviour_feat_m = self.encoders_m.encode_behaviour(batch)
             text_all = torch.cat([text_feat_m.t(), self.text_queue.clone().detach()], 1)  # (E, B+Q)
             behaviour_all = torch.cat([behaviour_feat_m.t(), self.behaviour_queue.clone().detach()], 1)
@@ -217,28 +221,35 @@ class TGDT(nn.Module):
             behaviour_feat, text_feat, behaviour_feat_m, text_feat_m, text_all, behaviour_all, positives,
             self.temperature, self.cfg.distill_alpha,
         )
-        self._enqueue(text_feat_m, behaviour_feat_m, ids)
+        if self.training:
+            self._enqueue(text_feat_m, behaviour_feat_m, ids)
         with torch.no_grad():  # text-to-behaviour retrieval in the batch: right if it finds a segment of its trajectory
             recall = (ids[(text_feat @ behaviour_feat.t()).argmax(1)] == ids).float().mean()
         return loss, recall
 
-    def tbm_loss(self, batch, behaviour, text, text_mask, negative, negative_mask, sim_b2t):
+    def tbm_loss(self, batch, text, text_mask, negative, negative_mask, sim_b2t):
         """Eq. (2): matched / mismatched BCE of the text-behaviour encoder, with hard negatives.
 
-        Per anchor sample i: (b_i, t_i) matched; mismatched: (b_i, another task's text drawn by
-        similarity), (b_i, the same task's description of another return), (another task's behaviour
-        drawn by similarity, t_i). Anchors are every sample, or ``cfg.tbm_anchors`` random ones: the
-        pairs cost four encoder passes per anchor, the most expensive part of a step.
+        Per anchor sample i, four pairs: (b_i, t_i) matched; mismatched (b_i, another task's text
+        drawn by similarity), (b_i, the same task's description of a visibly different return),
+        (another task's behaviour drawn by similarity, t_i). Anchors are every sample, or
+        ``cfg.tbm_anchors`` random ones: the pairs cost four encoder passes per anchor. An anchor
+        with no other task in the batch has no other-task pairs (they are left out of the loss).
+
+        Returns the loss and its metrics: accuracy overall and per pair type (at logit 0), and per
+        negative type the ranking accuracy P(logit of the matched pair > logit of that negative) of
+        the same anchor, whose chance level is 0.5 whatever the label prior (accuracy alone cannot
+        tell "learned" from "always says mismatched": both give 0.75 on 1:3 labels).
         """
-        b = behaviour.shape[0]
-        tasks = batch["task"].to(behaviour.device)
-        text_for_b = hard_negatives(sim_b2t, tasks)  # (B,), drawn over the whole batch
-        behaviour_for_t = hard_negatives(sim_b2t.t(), tasks)  # (B,)
-        anchors = torch.arange(b, device=behaviour.device)
+        b = batch["states"].shape[0]
+        tasks = batch["task"].to(text.device)
+        text_for_b, text_valid = hard_negatives(sim_b2t, tasks)  # (B,), drawn over the whole batch
+        behaviour_for_t, behaviour_valid = hard_negatives(sim_b2t.t(), tasks)
+        anchors = torch.arange(b, device=text.device)
         if 0 < self.cfg.tbm_anchors < b:
-            anchors = torch.randperm(b, device=behaviour.device)[: self.cfg.tbm_anchors]
+            anchors = torch.randperm(b, device=text.device)[: self.cfg.tbm_anchors]
         n = len(anchors)
-        behaviour_mask = torch.cat([torch.ones_like(batch["mask"][:, :1]), batch["mask"].repeat_interleave(3, 1)], 1)
+        tokens, behaviour_mask = self.encoders.behaviour_input(batch)  # raw embeddings, as BLIP (see match)
         length = max(text.shape[1], negative.shape[1])
 
         def pad(x, m):
@@ -249,19 +260,42 @@ class TGDT(nn.Module):
                  pad(negative[own], negative_mask[own]), pad(text[own], text_mask[own])]
         partners = torch.cat([own, own, own, behaviour_for_t[anchors]])
         logits = self.match(
-            behaviour[partners],  # (4n, 1+3K, W)
+            tokens[partners],  # (4n, 1+3K, W)
             behaviour_mask[partners],
             torch.cat([t for t, _ in texts]),
             torch.cat([m for _, m in texts]),
-        )  # (4n,)
-        labels = torch.cat([torch.ones(n), torch.zeros(3 * n)]).to(logits.device)
-        loss = F.binary_cross_entropy_with_logits(logits.float(), labels)
-        accuracy = ((logits > 0).float() == labels).float().mean()
-        return loss, accuracy
+        ).float().view(4, n)  # rows: matched, other-task text, same-task text, other-task behaviour
+        labels = torch.zeros(4, n, device=logits.device)
+        labels[0] = 1.0
+        weights = torch.stack([torch.ones(n, device=logits.device), text_valid[anchors].float(),
+                               torch.ones(n, device=logits.device), behaviour_valid[anchors].float()])
+        bce = F.binary_cross_entropy_with_logits(logits, labels, reduction="none")
+        loss = (bce * weights).sum() / weights.sum()
+        with torch.no_grad():
+            correct = ((logits > 0).float() == labels).float()
+            metrics = {"tbm_accuracy": (correct * weights).sum() / weights.sum()}
+            positive = weights[0].sum() / weights.sum()  # the label prior: BCE of always predicting it
+            metrics["tbm_loss_prior"] = -(positive * positive.clamp(min=1e-12).log()
+                                          + (1 - positive) * (1 - positive).clamp(min=1e-12).log())
+            for row, name in enumerate(TBM_PAIR_TYPES):
+                w = weights[row]
+                metrics[f"tbm_accuracy_{name}"] = (correct[row] * w).sum() / w.sum().clamp(min=1)
+                if row:
+                    metrics[f"tbm_rank_{name}"] = ((logits[0] > logits[row]).float() * w).sum() / w.sum().clamp(min=1)
+        return loss, metrics
 
-    def match(self, behaviour, behaviour_mask, text, text_mask) -> torch.Tensor:
-        """Matched-ness logit of each (behaviour, text) pair, from the [CLS] of the text-behaviour encoder."""
-        x = behaviour
+    def match(self, tokens, behaviour_mask, text, text_mask) -> torch.Tensor:
+        """Matched-ness logit of each (behaviour, text) pair, from the [CLS] of the text-behaviour encoder.
+
+        The text-behaviour encoder is BLIP's design: it *shares* the behaviour encoder's
+        self-attention and FFN (adding cross-attention to the text) and reads the same raw
+        embeddings ([CLS] + (R, s, a) tokens) that encoder reads, not its output. ALBEF instead
+        stacks separate fusion layers on the encoder's output. Sharing keeps TG-DT's parameter
+        count and matches the decoder, which reads raw tokens through the same cross-attention and
+        FFN; feeding the shared layers their own output would make one tied 6-layer stack see two
+        input distributions at once.
+        """
+        x = tokens
         for block in self.match_blocks:
             x = block(x, behaviour_mask, text, text_mask)
         return self.match_head(self.match_norm(x)[:, 0]).squeeze(-1)
@@ -283,6 +317,10 @@ class TGDT(nn.Module):
         self.queue_ptr[0] = (ptr + n) % q
 
 
+# TBM's four pairs per anchor, in order (the first is the matched one)
+TBM_PAIR_TYPES = ("matched", "other_task_text", "same_task_text", "other_task_behaviour")
+
+
 def albef_contrastive(behaviour_feat, text_feat, behaviour_feat_m, text_feat_m, text_all, behaviour_all,
                       positives, temperature, alpha):
     """Symmetric InfoNCE with targets ``alpha * softmax(momentum similarity) + (1 - alpha) * positives``."""
@@ -296,17 +334,17 @@ def albef_contrastive(behaviour_feat, text_feat, behaviour_feat_m, text_feat_m, 
     return (loss_b2t + loss_t2b) / 2, sim_b2t
 
 
-def hard_negatives(sim: torch.Tensor, tasks: torch.Tensor) -> torch.Tensor:
+def hard_negatives(sim: torch.Tensor, tasks: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """For each row, a column of another task drawn with probability softmax(similarity) (BLIP's sampling).
 
-    A row with no other task in the batch falls back to a uniform draw over the other samples.
+    Returns the columns (B,) and whether each row had another task to draw from (B,); a row with
+    none gets its own index, which the caller must leave out (never a same-task "negative").
     """
     with torch.no_grad():
         weights = F.softmax(sim.float(), dim=1).masked_fill(tasks[:, None] == tasks[None, :], 0.0)
-        others = 1.0 - torch.eye(len(tasks), device=sim.device)
-        empty = weights.sum(1) == 0
-        weights[empty] = others[empty]
-        return torch.multinomial(weights, 1).squeeze(1)
+        valid = weights.sum(1) > 0
+        weights[~valid] = torch.eye(len(tasks), device=sim.device)[~valid]
+        return torch.multinomial(weights, 1).squeeze(1), valid
 
 
 def masked_action_mse(predicted: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:

@@ -10,6 +10,7 @@ from tgdt.tasks.descriptions import (
     infer_task_stats,
     load_task_stats,
     task_intent,
+    with_trajectory_return,
 )
 from tgdt.tasks.suite import FAMILIES, TaskSuite, available_suites, load_suite
 
@@ -27,4 +28,5 @@ __all__ = [
     "load_suite",
     "load_task_stats",
     "task_intent",
+    "with_trajectory_return",
 ]

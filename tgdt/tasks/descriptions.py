@@ -198,6 +198,17 @@ def _round_half_up(x: float, places: int) -> Decimal:
     return Decimal(repr(float(x))).quantize(Decimal(1).scaleb(-places), rounding=ROUND_HALF_UP)
 
 
+_TRAJECTORY_RETURN = "This demonstration yields a return of "
+
+
+def with_trajectory_return(text: str, trajectory_return: float) -> str:
+    """A templated training description with its last slot (the trajectory's return) set to another value."""
+    head, found, tail = text.rpartition(_TRAJECTORY_RETURN)
+    if not found or not tail.endswith("."):
+        raise ValueError(f"not a templated training description (no {_TRAJECTORY_RETURN.strip()!r} clause): {text[:80]!r}")
+    return f"{head}{_TRAJECTORY_RETURN}{_format_return(trajectory_return)}."
+
+
 def _format_return(x: float) -> str:
     return str(_round_half_up(x, 1))
 

@@ -13,6 +13,7 @@ suite which tasks exist, so a task table lives in exactly one place.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from importlib import resources
@@ -66,6 +67,21 @@ class TaskSuite:
         """'train', 'test' or 'train+test' (Cheetah-dir trains and tests on the same two tasks)."""
         self.check_task(task)
         return "+".join(s for s, ids in (("train", self.train_tasks), ("test", self.test_tasks)) if task in ids)
+
+    def validation_split(self, val_tasks) -> TaskSuite:
+        """This suite with ``val_tasks`` (training tasks) held out as its test tasks, trained on the rest.
+
+        Hyperparameters are chosen on such a split, never on the real test tasks' returns.
+        """
+        val = tuple(sorted({self.check_task(int(t)) for t in val_tasks}))
+        outside = [t for t in val if t not in self.train_tasks]
+        if not val or outside:
+            raise ValueError(f"val_tasks must be training tasks of {self.name!r}; got {list(val_tasks)!r}, "
+                             f"training tasks: {_ranges(self.train_tasks)}")
+        train = tuple(t for t in self.train_tasks if t not in val and t not in self.test_tasks)
+        if not train:
+            raise ValueError(f"val_tasks {list(val)} leave no training task of {self.name!r} to train on")
+        return dataclasses.replace(self, train_tasks=train, test_tasks=val)
 
     def make_env(self, task: int, **kwargs: Any):
         """``gymnasium.make`` this suite's environment for ``task`` with the suite's episode length."""

@@ -37,3 +37,18 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+
+
+def check_folder(path: str | os.PathLike, what: str, hint: str = "") -> Path:
+    """``path`` (``~`` expanded) if it is a folder or can become one; else a one-line ``ValueError``.
+
+    ``what`` names the path in the message (``"TGDT_DATA=/x"``); ``hint`` says what to do instead.
+    """
+    path = Path(path).expanduser()
+    for p in (path, *path.parents):
+        if p.exists():
+            if not p.is_dir():
+                where = "is a file" if p == path else f"lies under {p}, which is a file"
+                raise ValueError(f"{what} {where}, not a folder" + (f"; {hint}" if hint else ""))
+            break
+    return path

@@ -1,0 +1,64 @@
+"""Zero-shot evaluation on Meta-World: success read where a SAME_STEP vector env puts it."""
+
+import numpy as np
+import pytest
+
+from tgdt.evaluation import ZeroShotTask, evaluate, step_info
+from tgdt.tasks import load_suite
+
+
+class RandomPolicy:
+    def __init__(self, n, act_dim, seed=0):
+        self.n, self.act_dim, self.rng = n, act_dim, np.random.default_rng(seed)
+
+    def reset(self):
+        pass
+
+    def act(self, observations, rewards=None):
+        assert observations.shape[0] == self.n
+        return self.rng.uniform(-1, 1, size=(self.n, self.act_dim)).astype(np.float32)
+
+
+def test_evaluate_runs_a_metaworld_test_task_to_the_end_and_reports_success():
+    suite = load_suite("ml10")
+    task = suite.test_tasks[0]
+    result = evaluate(lambda texts, targets: RandomPolicy(len(texts), 4), suite, [ZeroShotTask(task, "reach", 500.0)],
+                      episodes=2, seed=0)
+    entry = result["tasks"][str(task)]
+    assert entry["mean_length"] == suite.episode_length and len(entry["returns"]) == 2
+    assert 0.0 <= result["success_rate"] <= 1.0 and "success_rate" in entry
+
+
+def test_success_on_the_last_step_is_read_from_final_info():
+    """The step that ends an episode: SAME_STEP autoreset moves its info to final_info."""
+    done = np.array([True, False, True])
+    info = {"success": np.array([0.0, 1.0, 0.0]), "_success": np.array([False, True, False]),  # env 1 still running
+            "final_info": {"success": np.array([1.0, 0.0, 0.0]), "_success": np.array([True, False, True])}}
+    np.testing.assert_array_equal(step_info(info, "success", done), [1.0, 1.0, 0.0])
+    # every env finished (a 200-step truncation): the top level holds only reset infos, without "success"
+    only_final = {"goal": np.zeros(3), "final_info": {"success": np.array([1.0, 0.0, 1.0]), "_success": np.ones(3, bool)}}
+    np.testing.assert_array_equal(step_info(only_final, "success", np.ones(3, bool)), [1.0, 0.0, 1.0])
+    assert step_info({}, "success", done).tolist() == [0.0, 0.0, 0.0]
+
+
+def test_evaluate_counts_a_success_that_happens_on_the_last_step(monkeypatch):
+    """A scripted success on step 200 only: counted (the old code crashed there, or would miss it)."""
+    import gymnasium
+
+    suite = load_suite("ml10")
+    task = suite.test_tasks[0]
+    original = gymnasium.vector.SyncVectorEnv.step
+
+    def step(self, actions):
+        obs, rew, term, trunc, info = original(self, actions)
+        final = info.get("final_info")
+        if final is not None and "success" in final:
+            final["success"] = np.ones_like(final["success"])  # success only at the end
+        elif "success" in info:
+            info["success"] = np.zeros_like(info["success"])
+        return obs, rew, term, trunc, info
+
+    monkeypatch.setattr(gymnasium.vector.SyncVectorEnv, "step", step)
+    result = evaluate(lambda texts, targets: RandomPolicy(len(texts), 4), suite, [ZeroShotTask(task, "reach", 500.0)],
+                      episodes=2, seed=0)
+    assert result["success_rate"] == pytest.approx(1.0)
