@@ -308,3 +308,26 @@ def test_tbm_anchors_build_four_pairs_around_each_chosen_sample(monkeypatch):
         assert torch.equal(seen["text"][6 + i], text[a]) and not torch.equal(seen["behaviour"][6 + i], behaviour[a])
     # the first two pairs are the matched ones (label 1), the other six mismatched (label 0)
     assert loss.item() == pytest.approx(float(sum(_bce(logits, [1.0] * 2 + [0.0] * 6)) / 8), rel=1e-5)
+
+
+def test_negatives_of_the_anchors_only_give_the_losses_of_every_samples_negatives(monkeypatch):
+    """model_step encodes only TBM's anchors' same-task negatives: the same losses as encoding all of them."""
+    import copy
+    import dataclasses
+
+    torch.manual_seed(0)
+    model = TGDT(dataclasses.replace(TINY, tbm_anchors=2)).eval()
+    fixed = torch.tensor([3, 1])
+    monkeypatch.setattr(TGDT, "tbm_anchor_indices", lambda self, b, device=None: fixed)
+    batch = _batch()
+    pool, pool_mask = torch.randn(8, 5, 8), torch.ones(8, 5, dtype=torch.bool)
+    every = torch.tensor([4, 5, 6, 7])  # each sample's negative
+    torch.manual_seed(1)
+    full = copy.deepcopy(model)(batch, pool, pool_mask, torch.arange(4), every)
+    torch.manual_seed(1)
+    only = copy.deepcopy(model)(batch, pool, pool_mask, torch.arange(4), every[fixed], fixed)
+    for name in ("loss_tbc", "loss_tbm", "loss_dt", "tbm_rank_same_task_text"):
+        assert only[name].item() == pytest.approx(full[name].item(), rel=1e-6), name
+    torch.manual_seed(1)
+    wrong = copy.deepcopy(model)(batch, pool, pool_mask, torch.arange(4), every[torch.tensor([0, 2])], fixed)
+    assert wrong["loss_tbm"].item() != pytest.approx(full["loss_tbm"].item(), rel=1e-6)  # misaligned: it shows

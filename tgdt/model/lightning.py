@@ -126,13 +126,17 @@ class TGDTModule(L.LightningModule):
 
     def model_step(self, batch: dict) -> dict[str, torch.Tensor]:
         hp = self.hparams
+        anchors = None
         if hp.text:
-            groups = [batch["description"]] + ([batch["same_task_negative"]] if self.use_tbm else [])
+            groups = [batch["description"]]
+            if self.use_tbm:  # only TBM's anchors need their same-task negative through the text layers
+                anchors = self.model.tbm_anchor_indices(len(batch["description"]), self.device)
+                groups.append([batch["same_task_negative"][i] for i in anchors.tolist()])
             text_states, text_mask, indices = self.text_encoder.unique(*groups)
         else:  # the text-off control never looks at the text
             text_states = text_mask = None
             indices = [None]
-        out = self.model(batch, text_states, text_mask, indices[0], indices[1] if self.use_tbm else None,
+        out = self.model(batch, text_states, text_mask, indices[0], indices[1] if self.use_tbm else None, anchors,
                          use_tbc=self.use_tbc, use_tbm=self.use_tbm, use_text=hp.text)
         out["loss"] = hp.weight_dt * out["loss_dt"]
         if self.use_tbc:

@@ -165,7 +165,8 @@ class TGDT(nn.Module):
         text_states: torch.Tensor,  # (U, L, D) pretrained token states of the batch's U distinct texts
         text_mask: torch.Tensor,  # (U, L)
         text_index: torch.Tensor | None = None,  # (B,) each sample's description in text_states; None: U = B
-        negative_index: torch.Tensor | None = None,  # (B,) batch["same_task_negative"] in text_states, for TBM
+        negative_index: torch.Tensor | None = None,  # (B,) or (n,) same-task negatives in text_states, for TBM
+        anchors: torch.Tensor | None = None,  # (n,) TBM's anchor samples, negative_index then aligned with them
         use_tbc: bool = True,
         use_tbm: bool = True,
         use_text: bool = True,
@@ -195,7 +196,7 @@ class TGDT(nn.Module):
                 if negative_index is None:
                     raise ValueError("TBM needs negative_index: the same-task negative description of each sample")
                 out["loss_tbm"], metrics = self.tbm_loss(
-                    batch, text, mask, text_u[negative_index], text_mask[negative_index], sim_b2t
+                    batch, text, mask, text_u[negative_index], text_mask[negative_index], sim_b2t, anchors
                 )
                 out.update(metrics)
         actions = self.decode(batch, text, mask)
@@ -227,7 +228,13 @@ class TGDT(nn.Module):
             recall = (ids[(text_feat @ behaviour_feat.t()).argmax(1)] == ids).float().mean()
         return loss, recall
 
-    def tbm_loss(self, batch, text, text_mask, negative, negative_mask, sim_b2t):
+    def tbm_anchor_indices(self, b: int, device=None) -> torch.Tensor:
+        """The samples TBM builds its pairs around: all ``b``, or ``cfg.tbm_anchors`` random ones."""
+        if 0 < self.cfg.tbm_anchors < b:
+            return torch.randperm(b, device=device)[: self.cfg.tbm_anchors]
+        return torch.arange(b, device=device)
+
+    def tbm_loss(self, batch, text, text_mask, negative, negative_mask, sim_b2t, anchors=None):
         """Eq. (2): matched / mismatched BCE of the text-behaviour encoder, with hard negatives.
 
         Per anchor sample i, four pairs: (b_i, t_i) matched; mismatched (b_i, another task's text
@@ -235,6 +242,8 @@ class TGDT(nn.Module):
         (another task's behaviour drawn by similarity, t_i). Anchors are every sample, or
         ``cfg.tbm_anchors`` random ones: the pairs cost four encoder passes per anchor. An anchor
         with no other task in the batch has no other-task pairs (they are left out of the loss).
+        ``negative`` holds each sample's same-task negative text, or only the anchors' when
+        ``anchors`` is given (so the text layers need not run on the other samples' negatives).
 
         Returns the loss and its metrics: accuracy overall and per pair type (at logit 0), and per
         negative type the ranking accuracy P(logit of the matched pair > logit of that negative) of
@@ -245,9 +254,9 @@ class TGDT(nn.Module):
         tasks = batch["task"].to(text.device)
         text_for_b, text_valid = hard_negatives(sim_b2t, tasks)  # (B,), drawn over the whole batch
         behaviour_for_t, behaviour_valid = hard_negatives(sim_b2t.t(), tasks)
-        anchors = torch.arange(b, device=text.device)
-        if 0 < self.cfg.tbm_anchors < b:
-            anchors = torch.randperm(b, device=text.device)[: self.cfg.tbm_anchors]
+        if anchors is None:  # negatives are given per sample: take the anchors' own
+            anchors = self.tbm_anchor_indices(b, text.device)
+            negative, negative_mask = negative[anchors], negative_mask[anchors]
         n = len(anchors)
         tokens, behaviour_mask = self.encoders.behaviour_input(batch)  # raw embeddings, as BLIP (see match)
         length = max(text.shape[1], negative.shape[1])
@@ -257,7 +266,7 @@ class TGDT(nn.Module):
 
         own, other = anchors, text_for_b[anchors]
         texts = [pad(text[own], text_mask[own]), pad(text[other], text_mask[other]),
-                 pad(negative[own], negative_mask[own]), pad(text[own], text_mask[own])]
+                 pad(negative, negative_mask), pad(text[own], text_mask[own])]
         partners = torch.cat([own, own, own, behaviour_for_t[anchors]])
         logits = self.match(
             tokens[partners],  # (4n, 1+3K, W)
