@@ -20,13 +20,13 @@ model:
   tbc: true
   tbm: true
   text: true
-  lr: 1.0e-4
+  lr: 5.0e-4                # paper 1e-4; chosen on Ant-dir's val_tasks split (conf/README.md)
   weight_decay: 1.0e-4
-  warmup_steps: 1000         # paper 10k over 5000 iterations; here the whole run warms up
+  warmup_steps: 100          # paper 10k over 5000 iterations; see conf/README.md
   eval_episodes: 50
 trainer:
   max_steps: 1000
-  check_val_every_n_epoch: 2 # zero-shot evaluation at the end (step 1000)
+  check_val_every_n_epoch: 1 # zero-shot evaluation every 500 steps (the learning curve); the last one is the result
   num_sanity_val_steps: 0
   precision: 32-true
   log_every_n_steps: 50

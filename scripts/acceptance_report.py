@@ -1,5 +1,6 @@
 """Collect the zero-shot results of scripts/acceptance_runs.sh into one JSON, a Markdown table and learning curves.
 
+    pip install -e ".[plots]"   # matplotlib, for the learning curves
     python scripts/acceptance_report.py                       # runs/acceptance -> results/tgdt_zero_shot.{json,md,png}
     python scripts/acceptance_report.py --runs runs/tuning/lr5e-4_wu100 --out results/tuning/lr5e-4_wu100.json
 
@@ -93,6 +94,8 @@ def main() -> None:
     parser.add_argument("--runs", default=str(ROOT / "runs" / "acceptance"))
     parser.add_argument("--out", default=str(ROOT / "results" / "tgdt_zero_shot.json"))
     parser.add_argument("--quality", default="medium", help="the dataset quality the runs trained on")
+    parser.add_argument("--partial", action="store_true",
+                        help="also runs that did not finish (stopped early): their last evaluation, marked stopped")
     args = parser.parse_args()
 
     from tgdt.utils.io import atomic_path
@@ -112,7 +115,8 @@ def main() -> None:
             seeds = {}
             for seed_dir in sorted(variant_dir.glob("seed*")):
                 evals = evaluations(seed_dir)
-                if not (seed_dir / "done.json").exists() or not evals:
+                done = (seed_dir / "done.json").exists()
+                if not evals or not (done or args.partial):
                     continue
                 last = evals[-1]
                 first = first or last
@@ -123,7 +127,8 @@ def main() -> None:
                     **({"success_rate": last["success_rate"]} if "success_rate" in last else {}),
                     "per_task": {t: v["mean_return"] for t, v in last["tasks"].items()},
                     "tbm": tbm_ranks(seed_dir),
-                    "wall_s": json.loads((seed_dir / "done.json").read_text()).get("wall_s"),
+                    "wall_s": json.loads((seed_dir / "done.json").read_text()).get("wall_s") if done else None,
+                    "stopped": not done,
                     "curve": [(r["global_step"], r["mean_return"]) for r in evals],
                 }
                 curves.setdefault(benchmark, {}).setdefault(variant_dir.name, []).append(seeds[seed_dir.name.removeprefix("seed")]["curve"])

@@ -8,3 +8,57 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 import tempfile  # noqa: E402
 
 os.environ.setdefault("TGDT_TEXT_CACHE", tempfile.mkdtemp(prefix="tgdt-text-cache-"))
+
+
+# ---- tiny synthetic datasets, written once per test session ---------------------------------
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+
+def write_synthetic_data(root, benchmark: str, episodes: int = 3, length: int = 12, constant_from: int | None = None):
+    """Expert data of ``episodes`` short random episodes per training task, with real descriptions.
+
+    Rewards are offset by task and episode so returns differ; observation dimensions from
+    ``constant_from`` on are 0 throughout (Meta-World's unused object slots).
+    """
+    from tgdt import zoo
+    from tgdt.data.store import FAMILY_DIMS, Episode, write_task_dataset
+    from tgdt.tasks import TaskStats, describe_trajectory, load_suite
+
+    suite = load_suite(benchmark)
+    obs_dim, act_dim = FAMILY_DIMS[suite.family]
+    rng = np.random.default_rng(0)
+    for task in suite.train_tasks:
+        data = []
+        for e in range(episodes):
+            observations = rng.normal(size=(length + 1, obs_dim)).astype(np.float32)
+            if constant_from is not None:
+                observations[:, constant_from:] = 0.0
+            data.append(Episode(
+                observations=observations,
+                actions=rng.uniform(-1, 1, size=(length, act_dim)).astype(np.float32),
+                rewards=rng.normal(size=length) + 5 * task + e,
+                terminations=np.zeros(length, bool),
+                truncations=np.r_[np.zeros(length - 1, bool), True],
+                seed=e,
+                meta={"task": task, "quality": "expert", "policy": "synthetic"},
+            ))
+        stats = TaskStats.from_episodes([x.episode_return for x in data], [x.length for x in data])
+        for x in data:
+            x.meta["return"] = x.episode_return
+            x.meta["description"] = describe_trajectory(suite, task, stats, x.episode_return).text
+        write_task_dataset(suite.family, "expert", task, data, suite.env_id, {"task": task},
+                           zoo.registry_version(suite.family), algorithm="synthetic", root=root)
+    return root
+
+
+@pytest.fixture(scope="session")
+def tiny_data(tmp_path_factory):
+    """Cheetah-dir expert data: 3 episodes of 12 steps per task."""
+    return write_synthetic_data(tmp_path_factory.mktemp("data"), "cheetah_dir")
+
+
+@pytest.fixture(scope="session")
+def tiny_ml10(tmp_path_factory):
+    """ML10 expert data: 2 episodes of 12 steps of each of the 10 training tasks (39-d, 4-d)."""
+    return write_synthetic_data(tmp_path_factory.mktemp("ml10"), "ml10", episodes=2, constant_from=20)

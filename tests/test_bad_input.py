@@ -17,12 +17,9 @@ import numpy as np
 import pytest
 import torch
 
-from tgdt import zoo
 from tgdt.cli import main
-from tgdt.data.store import Episode, write_task_dataset
 from tgdt.model.lightning import TGDTModule
 from tgdt.policy import TGDTPolicy
-from tgdt.tasks import TaskStats, describe_trajectory, load_suite
 
 REPO = Path(__file__).resolve().parents[1]
 CHEETAH_VEL = str(REPO / "conf" / "cheetah_vel.yaml")
@@ -34,34 +31,6 @@ def _no_default_data_root(tmp_path, monkeypatch):
     """No case may read, or collect into, the user's own data root."""
     monkeypatch.setenv("TGDT_DATA", str(tmp_path / "default-data-root"))
     monkeypatch.delenv("MINARI_DATASETS_PATH", raising=False)
-
-
-@pytest.fixture(scope="module")
-def tiny_data(tmp_path_factory):
-    """Cheetah-dir expert data of 3 short random episodes per task, with real descriptions (as tests/test_fit.py)."""
-    root = tmp_path_factory.mktemp("data")
-    suite = load_suite("cheetah_dir")
-    rng = np.random.default_rng(0)
-    for task in suite.train_tasks:
-        episodes = []
-        for e in range(3):
-            length = 12
-            episodes.append(Episode(
-                observations=rng.normal(size=(length + 1, 17)).astype(np.float32),
-                actions=rng.uniform(-1, 1, size=(length, 6)).astype(np.float32),
-                rewards=rng.normal(size=length) + 5 * task + e,
-                terminations=np.zeros(length, bool),
-                truncations=np.r_[np.zeros(length - 1, bool), True],
-                seed=e,
-                meta={"task": task, "quality": "expert", "policy": "synthetic"},
-            ))
-        stats = TaskStats.from_episodes([x.episode_return for x in episodes], [x.length for x in episodes])
-        for x in episodes:
-            x.meta["return"] = x.episode_return
-            x.meta["description"] = describe_trajectory(suite, task, stats, x.episode_return).text
-        write_task_dataset("cheetah_dir", "expert", task, episodes, suite.env_id, {"task": task},
-                           zoo.registry_version("cheetah_dir"), algorithm="synthetic", root=root)
-    return root
 
 
 def _tiny_fit(data_root, max_steps=1, **module_options):

@@ -6,13 +6,11 @@ import numpy as np
 import pytest
 import torch
 
-from tgdt import zoo
 from tgdt.cli import main
-from tgdt.data.store import Episode, write_task_dataset
 from tgdt.evaluation import zero_shot_tasks
 from tgdt.model.lightning import TGDTModule
 from tgdt.policy import TGDTPolicy, target_return_from_text
-from tgdt.tasks import TaskStats, describe_trajectory, load_suite
+from tgdt.tasks import TaskStats, load_suite
 
 REPO = Path(__file__).resolve().parents[1]
 TINY = [
@@ -22,34 +20,6 @@ TINY = [
     "--model.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "2",
     "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false",
 ]
-
-
-@pytest.fixture(scope="module")
-def tiny_data(tmp_path_factory):
-    """Cheetah-dir expert data of 3 short random episodes per task, with real descriptions."""
-    root = tmp_path_factory.mktemp("data")
-    suite = load_suite("cheetah_dir")
-    rng = np.random.default_rng(0)
-    for task in suite.train_tasks:
-        episodes = []
-        for e in range(3):
-            length = 12
-            episodes.append(Episode(
-                observations=rng.normal(size=(length + 1, 17)).astype(np.float32),
-                actions=rng.uniform(-1, 1, size=(length, 6)).astype(np.float32),
-                rewards=rng.normal(size=length) + 5 * task + e,
-                terminations=np.zeros(length, bool),
-                truncations=np.r_[np.zeros(length - 1, bool), True],
-                seed=e,
-                meta={"task": task, "quality": "expert", "policy": "synthetic"},
-            ))
-        stats = TaskStats.from_episodes([x.episode_return for x in episodes], [x.length for x in episodes])
-        for x in episodes:
-            x.meta["return"] = x.episode_return
-            x.meta["description"] = describe_trajectory(suite, task, stats, x.episode_return).text
-        write_task_dataset("cheetah_dir", "expert", task, episodes, suite.env_id, {"task": task},
-                           zoo.registry_version("cheetah_dir"), algorithm="synthetic", root=root)
-    return root
 
 
 def _fit(tmp_path, data_root, *extra):
@@ -193,32 +163,6 @@ def test_validate_and_test_loops_run_on_the_checkpoint_alone(trained, tmp_path):
         [result] = out.glob(f"**/zero_shot/{split}_step*.json")
         assert set(__import__("json").loads(result.read_text())["tasks"]) == {"0", "1"}, command
     assert not empty.exists()
-
-
-@pytest.fixture(scope="module")
-def tiny_ml10(tmp_path_factory):
-    """ML10 expert data: 2 short random episodes of each of the 10 training tasks (39-d, 4-d)."""
-    root = tmp_path_factory.mktemp("ml10")
-    suite = load_suite("ml10")
-    rng = np.random.default_rng(0)
-    for task in suite.train_tasks:
-        episodes = []
-        for e in range(2):
-            obs = rng.normal(size=(13, 39)).astype(np.float32)
-            obs[:, 20:] = 0.0  # unused object slots: constant in training, as in Meta-World
-            episodes.append(Episode(
-                observations=obs, actions=np.clip(rng.normal(size=(12, 4)), -1, 1).astype(np.float32),
-                rewards=rng.uniform(0, 10, size=12), terminations=np.zeros(12, bool),
-                truncations=np.r_[np.zeros(11, bool), True], seed=e,
-                meta={"task": task, "quality": "expert", "policy": "synthetic"},
-            ))
-        stats = TaskStats.from_episodes([x.episode_return for x in episodes], [x.length for x in episodes])
-        for x in episodes:
-            x.meta["return"] = x.episode_return
-            x.meta["description"] = describe_trajectory(suite, task, stats, x.episode_return).text
-        write_task_dataset("metaworld", "expert", task, episodes, suite.env_id, {"task": task},
-                           zoo.registry_version("metaworld"), algorithm="synthetic", root=root)
-    return root
 
 
 def test_fit_on_ml10_evaluates_zero_shot_with_success(tmp_path, tiny_ml10):
