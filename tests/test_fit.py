@@ -179,3 +179,26 @@ def test_fit_on_ml10_evaluates_zero_shot_with_success(tmp_path, tiny_ml10):
     entry = result["tasks"][str(suite.test_tasks[0])]
     assert entry["mean_length"] == suite.episode_length and 0.0 <= result["success_rate"] <= 1.0
     assert all(np.isfinite(entry["returns"]))
+
+
+def test_a_val_tasks_split_trains_on_the_other_training_tasks_and_evaluates_the_held_out_ones(tmp_path, tiny_ml10):
+    """How hyperparameters are chosen without a test task: held-out training tasks stand in for them."""
+    import json
+
+    out = tmp_path / "run"
+    assert main(["fit", "--config", str(REPO / "conf" / "ml10.yaml"), "--data.init_args.quality", "expert",
+                 "--data.init_args.data_root", str(tiny_ml10), "--trainer.default_root_dir", str(out),
+                 "--trainer.logger.init_args.save_dir", str(out), *TINY, "--model.eval_episodes", "1",
+                 "--data.init_args.val_tasks", "[9, 0]"]) == 0
+    [result] = out.glob("**/zero_shot/val_step4.json")
+    result = json.loads(result.read_text())
+    assert set(result["tasks"]) == {"0", "9"}  # the held-out training tasks, not the test tasks
+    [ckpt] = out.glob("**/checkpoints/last.ckpt")
+    context = torch.load(ckpt, map_location="cpu", weights_only=False)["tgdt"]["evaluation_context"]
+    assert context["val_tasks"] == [0, 9] and set(context["train_stats"]) == {19, 29, 33, 36, 39, 40, 48, 49}
+    # their descriptions are inferred from the other training tasks only (the mean for Meta-World)
+    mean = np.mean([s["expected_return"] for s in context["train_stats"].values()])
+    assert result["tasks"]["0"]["target_return"] == pytest.approx(mean, abs=0.05)
+    # the checkpoint evaluates the same held-out tasks on its own
+    assert main(["test", "--ckpt_path", str(ckpt), "--episodes", "1", "--output", str(tmp_path / "r.json")]) == 0
+    assert set(json.loads((tmp_path / "r.json").read_text())["tasks"]) == {"0", "9"}

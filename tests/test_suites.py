@@ -93,3 +93,16 @@ def test_unknown_task_is_a_one_line_error(bad_task):
 def test_unknown_metaworld_task_lists_the_suite_tasks():
     with pytest.raises(ValueError, match="tasks: 0, 9, 11, 19"):
         load_suite("ml10").check_task(1)  # an MT50 task, but not one of ml10's
+
+
+def test_validation_split_holds_out_training_tasks_only():
+    suite = load_suite("cheetah_vel")
+    val = suite.validation_split([4, 13])
+    assert val.test_tasks == (4, 13) and 4 not in val.train_tasks and len(val.train_tasks) == len(suite.train_tasks) - 2
+    assert not set(suite.test_tasks) & set(val.train_tasks)
+    cheetah_dir = load_suite("cheetah_dir").validation_split([0])  # train = test there: train on the other one
+    assert cheetah_dir.train_tasks == (1,) and cheetah_dir.test_tasks == (0,)
+    for bad in ([2], [0, 1, 3, 4, 5, 6, 8, 9, 10, 11, 12, 13, 14, 16, 17, 18, 19, 20, 21, 22, 24, 25, 27, 28, 29, 30,
+                      31, 32, 33, 34, 35, 36, 37, 38, 39]):
+        with pytest.raises(ValueError):
+            suite.validation_split(bad)

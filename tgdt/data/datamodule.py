@@ -379,6 +379,12 @@ def _check_data_options(options: dict) -> None:
     for name in ("num_workers", "seed"):
         if not (integer(options[name]) and options[name] >= 0):
             raise ValueError(f"{name} must be an integer >= 0, got {options[name]!r}")
+    gap = options["negative_gap"]
+    if gap is not None and not (isinstance(gap, numbers.Real) and not isinstance(gap, bool) and 0 < gap < float("inf")):
+        raise ValueError(f"negative_gap must be a positive number of return (or null: 0.2 x the return scale), got {gap!r}")
+    val = options["val_tasks"]
+    if val is not None and not (isinstance(val, (list, tuple)) and val and all(integer(t) for t in val)):
+        raise ValueError(f"val_tasks must be null or a non-empty list of training task ids, got {val!r}")
     if not isinstance(options["collect_missing"], bool):
         raise ValueError(f"collect_missing must be true or false, got {options['collect_missing']!r}")
     if options["data_root"]:

@@ -78,7 +78,7 @@ class TaskSuite:
         if not val or outside:
             raise ValueError(f"val_tasks must be training tasks of {self.name!r}; got {list(val_tasks)!r}, "
                              f"training tasks: {_ranges(self.train_tasks)}")
-        train = tuple(t for t in self.train_tasks if t not in val and t not in self.test_tasks)
+        train = tuple(t for t in self.train_tasks if t not in val)
         if not train:
             raise ValueError(f"val_tasks {list(val)} leave no training task of {self.name!r} to train on")
         return dataclasses.replace(self, train_tasks=train, test_tasks=val)
