@@ -485,3 +485,9 @@ def test_the_console_shows_exactly_one_line(case, checkpoints, tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip() == expected, result.stderr
     assert not run.exists()
+
+
+def test_goal_words_must_be_paper_or_fine(tmp_path, capsys):
+    _refused(capsys, _fit_argv(tmp_path, "--data.init_args.goal_words", "exact"),
+             "goal_words must be one of paper, fine, got 'exact'")
+    assert list(tmp_path.iterdir()) == []

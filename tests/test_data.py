@@ -379,3 +379,22 @@ def test_action_targets_stay_inside_the_tanh_range():
         real = sample["actions"][sample["mask"]]
         assert real.abs().max().item() == pytest.approx(ACTION_LIMIT) and real.abs().max().item() < 1.0
         assert torch.isfinite(torch.atanh(real)).all()
+
+
+def test_goal_words_fine_rewrites_the_training_descriptions_and_the_papers_give_back_the_stored_ones(tmp_path):
+    from conftest import write_synthetic_data
+
+    from tgdt.data.datamodule import AntDirDataModule
+
+    write_synthetic_data(tmp_path, "ant_dir", episodes=2)
+    paper = AntDirDataModule(quality="expert", data_root=str(tmp_path), collect_missing=False)
+    paper.setup("fit")
+    stored = {t: [e.meta["description"] for e in eps] for t, eps in paper.train_episodes.items()}
+    paper._redescribe()  # the paper's words from the same statistics: the collection's own texts
+    assert {t: [e.meta["description"] for e in eps] for t, eps in paper.train_episodes.items()} == stored
+    fine = AntDirDataModule(quality="expert", data_root=str(tmp_path), collect_missing=False, goal_words="fine")
+    fine.setup("fit")
+    # task 1 is 24.4 degrees: "around 25 degrees" in the paper's words, "around 24 degrees" in fine ones
+    assert "around 25 degrees" in stored[1][0] and "around 24 degrees" in fine.train_episodes[1][0].meta["description"]
+    assert fine.evaluation_context()["goal_words"] == "fine"
+    assert set(fine.descriptions()) - set(paper.descriptions())  # what the text encoder caches follows

@@ -150,3 +150,20 @@ def test_stats_file_round_trip_and_leak_guard(tmp_path):
         load_task_stats(path, suite)
     with pytest.raises(ValueError, match="not 'ant_dir'"):
         load_task_stats(path, load_suite("ant_dir"))
+
+
+@pytest.mark.parametrize("benchmark", ["cheetah_vel", "ant_dir"])
+def test_fine_goal_words_tell_every_task_apart_where_the_papers_rounding_does_not(benchmark):
+    from tgdt.tasks import task_intent
+
+    suite = load_suite(benchmark)
+    paper = [task_intent(suite, t) for t in suite.task_ids]
+    fine = [task_intent(suite.with_goal_words("fine"), t) for t in suite.task_ids]
+    assert len(set(paper)) < len(set(fine))  # e.g. 0.15 and 0.225 m/s both read "around 0.2 m/s"
+    for a in suite.task_ids:  # fine words are shared only by goals less than 1 degree apart (Ant-dir has 3 pairs)
+        for b in suite.task_ids:
+            if a < b and fine[a] == fine[b]:
+                assert benchmark == "ant_dir" and abs(math.degrees(suite.parameters[a] - suite.parameters[b])) < 1
+    assert suite.goal_words == "paper" and load_suite(benchmark).goal_words == "paper"  # the default, untouched
+    with pytest.raises(ValueError, match="goal_words must be one of paper, fine, got 'exact'"):
+        suite.with_goal_words("exact")

@@ -172,6 +172,7 @@ class OfflineDataModule(L.LightningDataModule):
         data_root: str | None = None,
         collect_missing: bool = True,
         val_tasks: list[int] | None = None,
+        goal_words: str = "paper",
     ):
         """
         Args:
@@ -194,11 +195,13 @@ class OfflineDataModule(L.LightningDataModule):
             val_tasks: training tasks to hold out: the model trains on the other training tasks and
                 the validation loop evaluates these zero-shot (descriptions inferred from the rest).
                 For choosing hyperparameters without ever reading a test task's return.
+            goal_words: how descriptions say the goal: "paper" (0.1 m/s, 5 degrees, as the paper) or
+                "fine" (0.01 m/s, 1 degree: no two tasks share an intent). Test descriptions follow.
         """
         super().__init__()
         _check_data_options(locals())  # every bad value in one line, before any data is read or collected
         self.save_hyperparameters()
-        self.suite = load_suite(self.benchmark)
+        self.suite = load_suite(self.benchmark).with_goal_words(goal_words)
         if val_tasks is not None:
             self.suite = self.suite.validation_split(val_tasks)
         self.root = Path(data_root) if data_root else None
@@ -243,6 +246,21 @@ class OfflineDataModule(L.LightningDataModule):
             self.state_mean, self.state_std = state_statistics(observations)
         if self.train_stats is None:
             self.train_stats = self._training_task_stats()
+        if self.suite.goal_words != "paper":
+            self._redescribe()
+
+    def _redescribe(self) -> None:
+        """Training descriptions with the goal in the suite's ``goal_words`` (the datasets store the paper's).
+
+        The statistics are those the collection quoted: each task's expert data (tested to give the
+        stored texts back with the paper's words).
+        """
+        from tgdt.tasks import TaskStats, describe_trajectory
+
+        for task, episodes in self.train_episodes.items():
+            stats = TaskStats(**self.train_stats[task])
+            for e in episodes:
+                e.meta["description"] = describe_trajectory(self.suite, task, stats, e.episode_return).text
 
     def _training_task_stats(self) -> dict[int, dict]:
         """Each training task's statistics, from its expert data: what test descriptions are inferred from."""
@@ -267,6 +285,7 @@ class OfflineDataModule(L.LightningDataModule):
             "train_stats": {int(t): dict(s) for t, s in self.train_stats.items()},
             # held-out training tasks that stand in for the test tasks (None: the real test tasks)
             "val_tasks": list(self.suite.test_tasks) if self.hparams.val_tasks is not None else None,
+            "goal_words": self.suite.goal_words,
             "statistics_from": f"{self.benchmark} training tasks' {self.hparams.quality} data (states) and expert "
                                f"data (task statistics); tasks {list(self.suite.train_tasks)}",
         }

@@ -185,7 +185,7 @@ class TGDTModule(L.LightningModule):
         if self.evaluation_context is None:
             raise ValueError("no evaluation context: fit with a tgdt data module or load a tgdt checkpoint")
         hp, context = self.hparams, self.evaluation_context
-        suite = load_suite(context["benchmark"])
+        suite = load_suite(context["benchmark"]).with_goal_words(context.get("goal_words", "paper"))
         if context.get("val_tasks"):  # trained with training tasks held out: those are what it is evaluated on
             suite = suite.validation_split(context["val_tasks"])
         train_stats = {int(t): TaskStats(**s) for t, s in context["train_stats"].items()}

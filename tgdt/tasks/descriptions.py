@@ -99,7 +99,7 @@ def task_intent(suite: TaskSuite, task: int) -> str:
     param = suite.parameters[suite.check_task(task)]
     if suite.family == "metaworld":
         return _metaworld_intents()[param]
-    return suite.text.intent.format(goal=_GOAL_IN_WORDS[suite.family](param))
+    return suite.text.intent.format(goal=_GOAL_IN_WORDS[suite.family](param, suite.goal_words == "fine"))
 
 
 def task_name(suite: TaskSuite, task: int) -> str:
@@ -213,16 +213,17 @@ def _format_return(x: float) -> str:
     return str(_round_half_up(x, 1))
 
 
-def _direction_in_words(direction: float) -> str:
+def _direction_in_words(direction: float, fine: bool = False) -> str:
     return "forward" if direction > 0 else "backward"
 
 
-def _velocity_in_words(velocity: float) -> str:
-    return str(_round_half_up(velocity, 1))  # 2.325 m/s -> "2.3"
+def _velocity_in_words(velocity: float, fine: bool = False) -> str:
+    return str(_round_half_up(velocity, 2 if fine else 1))  # 2.325 m/s -> "2.3" (fine: "2.33")
 
 
-def _angle_in_words(angle: float) -> str:
-    degrees = int(_round_half_up(math.degrees(angle) / 5, 0)) * 5 % 360  # nearest 5 degrees
+def _angle_in_words(angle: float, fine: bool = False) -> str:
+    step = 1 if fine else 5  # nearest 5 degrees (fine: nearest degree)
+    degrees = int(_round_half_up(math.degrees(angle) / step, 0)) * step % 360
     return str(degrees)
 
 

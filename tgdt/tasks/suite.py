@@ -23,6 +23,7 @@ from omegaconf import OmegaConf
 
 Family = Literal["cheetah_dir", "cheetah_vel", "ant_dir", "metaworld"]
 FAMILIES: tuple[str, ...] = ("cheetah_dir", "cheetah_vel", "ant_dir", "metaworld")
+GOAL_WORDS: tuple[str, ...] = ("paper", "fine")  # see TaskSuite.goal_words
 
 _SUITE_DIR = resources.files("tgdt.tasks") / "suites"
 _METAWORLD_ALL = "metaworld_mt50"  # suite value: the parameters are MT50's task names
@@ -52,6 +53,10 @@ class TaskSuite:
     train_tasks: tuple[int, ...]
     test_tasks: tuple[int, ...]
     text: SuiteText
+    # How the goal reads in a description: "paper" (default) rounds as the paper does, 0.1 m/s and
+    # 5 degrees, so neighbouring tasks may share an intent; "fine" says 0.01 m/s and 1 degree, enough
+    # to tell every task of the suite apart. Meta-World's goals are task types: no difference.
+    goal_words: str = "paper"
 
     @property
     def task_ids(self) -> tuple[int, ...]:
@@ -67,6 +72,12 @@ class TaskSuite:
         """'train', 'test' or 'train+test' (Cheetah-dir trains and tests on the same two tasks)."""
         self.check_task(task)
         return "+".join(s for s, ids in (("train", self.train_tasks), ("test", self.test_tasks)) if task in ids)
+
+    def with_goal_words(self, goal_words: str) -> TaskSuite:
+        """This suite with its descriptions' goals in ``goal_words`` precision ("paper" or "fine")."""
+        if goal_words not in GOAL_WORDS:
+            raise ValueError(f"goal_words must be one of {', '.join(GOAL_WORDS)}, got {goal_words!r}")
+        return dataclasses.replace(self, goal_words=goal_words)
 
     def validation_split(self, val_tasks) -> TaskSuite:
         """This suite with ``val_tasks`` (training tasks) held out as its test tasks, trained on the rest.
