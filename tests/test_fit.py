@@ -202,3 +202,9 @@ def test_a_val_tasks_split_trains_on_the_other_training_tasks_and_evaluates_the_
     # the checkpoint evaluates the same held-out tasks on its own
     assert main(["test", "--ckpt_path", str(ckpt), "--episodes", "1", "--output", str(tmp_path / "r.json")]) == 0
     assert set(json.loads((tmp_path / "r.json").read_text())["tasks"]) == {"0", "9"}
+
+
+def test_a_quoted_expected_return_of_zero_is_the_target(trained):
+    _, ckpt = trained
+    policy = TGDTPolicy.from_checkpoint(ckpt, "Run forward. Good runs yield an expected return of 0.0.")
+    assert policy.target_returns.item() == 0.0  # not the training tasks' mean

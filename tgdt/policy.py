@@ -82,6 +82,10 @@ def _checked_target_returns(target_returns, n: int) -> list[float | None]:
     return [None if v is None else float(v) for v in values]
 
 
+def _quoted_or(quoted: float | None, fallback: float) -> float:
+    return fallback if quoted is None else quoted  # a quoted 0.0 is a target, not a missing one
+
+
 class TGDTPolicy:
     """Acts in ``len(texts)`` environments at once; a single string acts in one (no batch axis)."""
 
@@ -102,7 +106,7 @@ class TGDTPolicy:
             raise ValueError("the module has no evaluation context (state statistics); train it or load a checkpoint")
         fallback = float(np.mean([s["expected_return"] for s in context["train_stats"].values()]))
         self.target_returns = torch.tensor(
-            [t if t is not None else (target_return_from_text(x) or fallback) for t, x in zip(target_returns, self.texts)],
+            [t if t is not None else _quoted_or(target_return_from_text(x), fallback) for t, x in zip(target_returns, self.texts)],
             dtype=torch.float32,
         )
         self.state_mean = torch.as_tensor(context["state_mean"], dtype=torch.float32)
