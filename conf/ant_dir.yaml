@@ -25,7 +25,7 @@ model:
   warmup_steps: 100          # paper 10k over 5000 iterations; see conf/README.md
   eval_episodes: 50
 trainer:
-  max_steps: 1000
+  max_steps: 1500           # the best of the val_tasks learning curve (scripts/tuning_ant_dir.sh): 45, 92, 117, 81, 46 at 500-2500
   check_val_every_n_epoch: 1 # zero-shot evaluation every 500 steps (the learning curve); the last one is the result
   num_sanity_val_steps: 0
   precision: 32-true
