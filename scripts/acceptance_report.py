@@ -94,6 +94,8 @@ def main() -> None:
     parser.add_argument("--runs", default=str(ROOT / "runs" / "acceptance"))
     parser.add_argument("--out", default=str(ROOT / "results" / "tgdt_zero_shot.json"))
     parser.add_argument("--quality", default="medium", help="the dataset quality the runs trained on")
+    parser.add_argument("--readme", action="store_true",
+                        help="also put the table into README.md, between its results markers")
     parser.add_argument("--partial", action="store_true",
                         help="also runs that did not finish (stopped early): their last evaluation, marked stopped")
     args = parser.parse_args()
@@ -105,8 +107,8 @@ def main() -> None:
     report = {"machine": f"{platform.machine()}, {os.cpu_count()} CPU cores, CPU only, {platform.python_version()}",
               "runs": str(Path(args.runs).resolve().relative_to(ROOT)) if Path(args.runs).resolve().is_relative_to(ROOT) else args.runs,
               "benchmarks": {}}
-    lines = ["| benchmark | variant | seeds | step | return per seed | mean | std | success | TBM rank (other text / same-task text / other behaviour) | random | dataset |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| benchmark | variant | seeds | step | return per seed | mean | std | success | TBM rank (other text / same-task text / other behaviour) | random | dataset | wall per run |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     curves = {}
     for bench_dir in sorted(p for p in Path(args.runs).iterdir() if p.is_dir()):
         benchmark = bench_dir.name
@@ -159,15 +161,37 @@ def main() -> None:
             data_text = f"{data['mean_return']:.1f}" + (f" ({data['success_rate']:.0%})" if "success_rate" in data else "")
             rnd = entry["random"]
             rnd_text = f"{rnd['mean_return']:.1f}" + (f" ({rnd['success_rate']:.0%})" if "success_rate" in rnd else "")
+            walls = [s["wall_s"] for s in v["seeds"].values() if s.get("wall_s")]
+            wall_text = f"{np.mean(walls) / 60:.0f} min" if walls else ""
             lines.append(f"| {benchmark} | {variant} | {len(v['seeds'])} | {steps} | {per_seed} | {v['mean']:.1f} | {v['std']:.1f} "
-                         f"| {success} | {rank_text} | {rnd_text} | {data_text} |")
+                         f"| {success} | {rank_text} | {rnd_text} | {data_text} | {wall_text} |")
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(out) as tmp:
         tmp.write_text(json.dumps(report, indent=2) + "\n")
     with atomic_path(out.with_suffix(".md")) as tmp:
         tmp.write_text("\n".join(lines) + "\n")
     plot_curves(curves, report, out.with_suffix(".png"))
+    if args.readme:
+        write_into_readme(lines)
     print("\n".join(lines))
+
+
+README_MARKERS = ("<!-- acceptance_report.py: start -->", "<!-- acceptance_report.py: end -->")
+
+
+def write_into_readme(lines: list[str]) -> None:
+    """Replace the table between README.md's markers (the README quotes no hand-copied figure)."""
+    from tgdt.utils.io import atomic_path
+
+    readme = ROOT / "README.md"
+    text = readme.read_text()
+    start, end = README_MARKERS
+    if start not in text or end not in text:
+        raise SystemExit(f"README.md has no {start} ... {end} block to fill")
+    head, rest = text.split(start, 1)
+    _, tail = rest.split(end, 1)
+    with atomic_path(readme) as tmp:
+        tmp.write_text(head + start + "\n" + "\n".join(lines) + "\n" + end + tail)
 
 
 def plot_curves(curves: dict, report: dict, path: Path) -> None:
