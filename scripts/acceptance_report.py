@@ -67,7 +67,7 @@ def random_return(benchmark: str, tasks, episodes: int, seed: int) -> dict:
 
 def tbm_ranks(run: Path) -> dict:
     """TBM's ranking accuracy per negative type over the run's last 100 logged steps (chance 0.5)."""
-    files = sorted(run.glob("version_*/metrics.csv"))
+    files = sorted(run.glob("version_*/metrics.csv")) or sorted(run.glob("metrics.csv"))
     if not files:
         return {}
     with open(files[-1]) as f:
@@ -83,7 +83,8 @@ def tbm_ranks(run: Path) -> dict:
 
 def evaluations(run: Path) -> list[dict]:
     found = []
-    for path in run.glob("version_*/zero_shot/val_step*.json"):
+    # a run folder of runs/, or its copy in results/runs/ (the JSONs side by side)
+    for path in [*run.glob("version_*/zero_shot/val_step*.json"), *run.glob("val_step*.json")]:
         result = json.loads(path.read_text())
         found.append(result)
     return sorted(found, key=lambda r: r["global_step"])
