@@ -151,7 +151,9 @@ def test_momentum_update_is_an_ema_and_momentum_weights_are_not_optimised():
     for p_m, p0, p_before in zip(model.encoders_m.parameters(), online, before):
         torch.testing.assert_close(p_m, m * p_before + (1 - m) * (p0 + 1.0))
     assert all(not p.requires_grad for p in model.encoders_m.parameters())
-    optimised = {id(p) for p in model.optimised_parameters()}
+    from tgdt.model.lightning import decay_groups
+
+    optimised = {id(p) for group in decay_groups(model) for p in group}
     assert not optimised & {id(p) for p in model.encoders_m.parameters()}
 
 

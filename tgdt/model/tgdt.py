@@ -141,10 +141,6 @@ class TGDT(nn.Module):
         self.register_buffer("id_queue", torch.full((1, cfg.queue_size), -100, dtype=torch.long))  # -100: empty slot
         self.register_buffer("queue_ptr", torch.zeros(1, dtype=torch.long))
 
-    def optimised_parameters(self):
-        """Everything but the momentum encoders (which are excluded by construction: no grad)."""
-        return [p for n, p in self.named_parameters() if not n.startswith("encoders_m.")]
-
     @property
     def temperature(self) -> torch.Tensor:
         return self.log_temperature.exp()  # kept in [0.001, 0.5] by tbc_loss, as ALBEF clamps it
