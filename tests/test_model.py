@@ -69,6 +69,17 @@ def test_hard_negatives_come_from_other_tasks():
     assert not valid.any() and torch.equal(picked, torch.arange(3))
 
 
+def _texts(model, text, negative, mask=None, negative_mask=None):
+    """A memory of 4 descriptions (rows 0-3) and their same-task negatives (rows 4-7): (memory, negative rows)."""
+    mask = torch.ones(text.shape[:2], dtype=torch.bool) if mask is None else mask
+    negative_mask = torch.ones(negative.shape[:2], dtype=torch.bool) if negative_mask is None else negative_mask
+    length = max(text.shape[1], negative.shape[1])
+    pad = lambda x, m: (F.pad(x, (0, 0, 0, length - x.shape[1])), F.pad(m, (0, length - m.shape[1])))  # noqa: E731
+    (t, tm), (n, nm) = pad(text, mask), pad(negative, negative_mask)
+    memory = model.text_memory(torch.cat([t, n]), torch.cat([tm, nm]), torch.arange(len(text)))
+    return memory, torch.arange(len(text), len(text) + len(negative))
+
+
 def _bce(logits, labels):
     return [-(y * math.log(torch.sigmoid(x)) + (1 - y) * math.log(1 - torch.sigmoid(x))) for x, y in zip(logits, labels)]
 
@@ -80,13 +91,12 @@ def test_tbm_loss_is_the_bce_of_one_positive_and_three_negatives_per_sample(monk
     seen = {}
     logits = torch.tensor([3.0, -1.0, 0.5, 2.0,  -2.0, 1.0, -4.0, 2.5,  1.0, -0.5, -3.0, 0.0,  -1.0, -2.0, 4.0, -6.0])
 
-    def fake_match(tokens, behaviour_mask, text, text_mask):
+    def fake_match(tokens, behaviour_mask, texts):
         seen["n"] = tokens.shape[0]
         return logits.clone()
 
     monkeypatch.setattr(model, "match", fake_match)
-    text, text_mask = torch.randn(4, 5, 16), torch.ones(4, 5, dtype=torch.bool)
-    loss, metrics = model.tbm_loss(batch, text, text_mask, torch.randn(4, 3, 16), torch.ones(4, 3, dtype=torch.bool), torch.randn(4, 4))
+    loss, metrics = model.tbm_loss(batch, *_texts(model, torch.randn(4, 5, 16), torch.randn(4, 3, 16)), torch.randn(4, 4))
     labels = [1.0] * 4 + [0.0] * 12
     assert seen["n"] == 16
     assert loss.item() == pytest.approx(float(sum(_bce(logits, labels)) / 16), rel=1e-5)
@@ -103,8 +113,8 @@ def test_tbm_loss_is_the_bce_of_one_positive_and_three_negatives_per_sample(monk
 def test_tbm_ranking_accuracy_is_at_chance_for_a_matcher_that_only_learned_the_prior(monkeypatch):
     model = TGDT(TINY)
     monkeypatch.setattr(model, "match", lambda tokens, *a: torch.full((tokens.shape[0],), -1.1))  # logit of 1/4
-    text, mask = torch.randn(4, 5, 16), torch.ones(4, 5, dtype=torch.bool)
-    loss, metrics = model.tbm_loss(_batch(), text, mask, text, mask, torch.randn(4, 4))
+    text = torch.randn(4, 5, 16)
+    loss, metrics = model.tbm_loss(_batch(), *_texts(model, text, text), torch.randn(4, 4))
     assert metrics["tbm_accuracy"].item() == pytest.approx(0.75)  # what the old single accuracy read as "fine"
     assert loss.item() == pytest.approx(metrics["tbm_loss_prior"].item(), abs=1e-3)
     assert all(metrics[f"tbm_rank_{t}"].item() == 0.0 for t in ("other_task_text", "same_task_text", "other_task_behaviour"))
@@ -115,8 +125,8 @@ def test_tbm_leaves_out_other_task_pairs_when_the_batch_has_one_task(monkeypatch
     batch = {**_batch(), "task": torch.tensor([3, 3, 3, 3])}
     logits = torch.arange(16.0) / 4 - 2
     monkeypatch.setattr(model, "match", lambda *a: logits.clone())
-    text, mask = torch.randn(4, 5, 16), torch.ones(4, 5, dtype=torch.bool)
-    loss, _ = model.tbm_loss(batch, text, mask, text, mask, torch.randn(4, 4))
+    text = torch.randn(4, 5, 16)
+    loss, _ = model.tbm_loss(batch, *_texts(model, text, text), torch.randn(4, 4))
     kept = list(logits[:4]) + list(logits[8:12])  # matched and same-task rows only
     assert loss.item() == pytest.approx(float(sum(_bce(kept, [1.0] * 4 + [0.0] * 4)) / 8), rel=1e-5)
 
@@ -132,8 +142,8 @@ def test_text_behaviour_encoder_reads_the_raw_behaviour_embeddings(monkeypatch):
         return torch.zeros(tokens.shape[0])
 
     monkeypatch.setattr(model, "match", fake_match)
-    text, mask = torch.randn(4, 5, 16), torch.ones(4, 5, dtype=torch.bool)
-    model.tbm_loss(batch, text, mask, text, mask, torch.randn(4, 4))
+    text = torch.randn(4, 5, 16)
+    model.tbm_loss(batch, *_texts(model, text, text), torch.randn(4, 4))
     raw, _ = model.encoders.behaviour_input(batch)
     encoded, _ = model.encoders.encode_behaviour(batch)
     assert torch.equal(seen["x"][:4], raw) and not torch.allclose(seen["x"][:4], encoded)
@@ -293,21 +303,19 @@ def test_tbm_anchors_build_four_pairs_around_each_chosen_sample(monkeypatch):
     seen = {}
     logits = torch.tensor([2.0, -1.0, 0.5, 1.5, -3.0, 0.25, -0.5, 1.0])
 
-    def fake_match(tokens, behaviour_mask, text, text_mask):
-        seen["behaviour"], seen["text"] = tokens, text
+    def fake_match(tokens, behaviour_mask, texts):
+        seen["behaviour"], seen["text"] = tokens, texts.index  # rows 0-3 descriptions, 4-7 negatives
         return logits.clone()
 
     monkeypatch.setattr(model, "match", fake_match)
     behaviour, _ = model.encoders.behaviour_input(batch)
-    text = torch.randn(4, 5, 16)
-    negative = torch.randn(4, 5, 16)
-    mask = torch.ones(4, 5, dtype=torch.bool)
-    loss, _ = model.tbm_loss(batch, text, mask, negative, mask, torch.randn(4, 4))
+    loss, _ = model.tbm_loss(batch, *_texts(model, torch.randn(4, 5, 16), torch.randn(4, 5, 16)), torch.randn(4, 4))
     assert seen["behaviour"].shape[0] == 8  # 2 anchors x (matched, other-task text, same-task text, other behaviour)
-    anchors = [int(torch.nonzero((text == seen["text"][i]).all(-1).all(-1))[0]) for i in range(2)]
+    anchors = [int(seen["text"][i]) for i in range(2)]  # the matched pairs read the anchors' own descriptions
     for i, a in enumerate(anchors):
-        assert torch.equal(seen["behaviour"][i], behaviour[a]) and torch.equal(seen["text"][4 + i], negative[a])
-        assert torch.equal(seen["text"][6 + i], text[a]) and not torch.equal(seen["behaviour"][6 + i], behaviour[a])
+        assert torch.equal(seen["behaviour"][i], behaviour[a]) and int(seen["text"][4 + i]) == 4 + a
+        assert int(seen["text"][6 + i]) == a and not torch.equal(seen["behaviour"][6 + i], behaviour[a])
+        assert batch["task"][int(seen["text"][2 + i])] != batch["task"][a]  # the other-task text
     # the first two pairs are the matched ones (label 1), the other six mismatched (label 0)
     assert loss.item() == pytest.approx(float(sum(_bce(logits, [1.0] * 2 + [0.0] * 6)) / 8), rel=1e-5)
 

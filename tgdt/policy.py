@@ -115,7 +115,7 @@ class TGDTPolicy:
         cfg = module.model.cfg
         self.k, self.state_dim, self.act_dim = cfg.context_length, cfg.state_dim, cfg.act_dim
         self.device = next(module.model.parameters()).device
-        self.text, self.text_mask = self._encode_texts()
+        self.text = self._encode_texts()
         self.reset()
 
     @classmethod
@@ -126,11 +126,13 @@ class TGDTPolicy:
 
     @torch.no_grad()
     def _encode_texts(self):
+        """The texts' keys and values for every cross-attention layer: fixed for the episode, so computed once."""
         if not self.module.hparams.text:  # the text-off control reads no text
-            return None, None
+            return None
         states, mask, (index,) = self.module.text_encoder.unique(self.texts)
-        text, _ = self.module.model.encoders.encode_text(states.to(self.device), mask.to(self.device))
-        return text[index], mask.to(self.device)[index]  # (N, L, W), (N, L)
+        model = self.module.model
+        text, _ = model.encoders.encode_text(states.to(self.device), mask.to(self.device))
+        return model.text_memory(text, mask.to(self.device), index.to(self.device))
 
     def reset(self) -> None:
         """Start new episodes in every environment: empty context, return-to-go back to the target."""
@@ -188,7 +190,7 @@ class TGDTPolicy:
         c["timesteps"][:, -1] = self.t
         c["mask"][:, -1] = True
         batch = {k: v.to(self.device) for k, v in c.items()}
-        action = self.module.model.decode(batch, self.text, self.text_mask)[:, -1].float().cpu()  # (N, A)
+        action = self.module.model.decode(batch, self.text, last_only=True)[:, -1].float().cpu()  # (N, A)
         c["actions"][:, -1] = action
         self.t += 1
         out = action.numpy()

@@ -25,25 +25,37 @@ class Attention(nn.Module):
         self.out = nn.Linear(width, width)
         self.dropout = dropout
 
+    def keys_values(self, context: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Keys and values of ``context`` (B, S, W), each (B, H, S, W/H): computed once for a fixed text."""
+        b, s, w = context.shape
+        k, v = self.kv(context).view(b, s, 2, self.heads, w // self.heads).permute(2, 0, 3, 1, 4)
+        return k, v
+
     def forward(
         self,
-        x: torch.Tensor,  # (B, T, W)
-        context: torch.Tensor | None = None,  # (B, S, W)
+        x: torch.Tensor,  # (B, T, W) queries
+        context: torch.Tensor | None = None,  # (B, S, W) keys and values come from it (x itself when None)
         key_mask: torch.Tensor | None = None,  # (B, S) True for real keys
         causal: bool = False,
+        kv: tuple[torch.Tensor, torch.Tensor] | None = None,  # (B, H, S, W/H) each: keys_values(context), given
+        query_positions: slice | None = None,  # where x's queries sit among the keys (default: all, in order)
     ) -> torch.Tensor:
-        context = x if context is None else context
+        """Attention of x's queries; a key mask must allow at least one key per sample ([CLS] is always real).
+
+        Causal: query i sees keys 0..i, and always itself, so a query on the left padding (whose
+        keys are all padding) attends to itself rather than to nothing (NaN). Its output is never
+        read: padding is never a key of a real token and never predicts an action.
+        """
         b, t, w = x.shape
-        s = context.shape[1]
         q = self.q(x).view(b, t, self.heads, w // self.heads).transpose(1, 2)  # (B, H, T, W/H)
-        k, v = self.kv(context).view(b, s, 2, self.heads, w // self.heads).permute(2, 0, 3, 1, 4)  # (B, H, S, W/H) each
-        allowed = torch.ones(b, 1, t, s, dtype=torch.bool, device=x.device)
-        if key_mask is not None:
-            allowed = allowed & key_mask[:, None, None, :]
+        k, v = kv if kv is not None else self.keys_values(x if context is None else context)
+        s = k.shape[2]
+        allowed = None if key_mask is None else key_mask[:, None, None, :]  # (B, 1, 1, S), broadcast over queries
         if causal:
-            allowed = allowed & torch.ones(t, s, dtype=torch.bool, device=x.device).tril()
-        # a query with no allowed key (a fully padded prefix) attends to nothing rather than NaN
-        allowed = allowed | ~allowed.any(-1, keepdim=True)
+            rows = torch.arange(s, device=x.device)[query_positions if query_positions is not None else slice(0, t)]
+            keys = torch.arange(s, device=x.device)
+            past = keys[None, :] <= rows[:, None]  # (T, S)
+            allowed = past if allowed is None else (allowed & past) | (keys[None, :] == rows[:, None])
         y = F.scaled_dot_product_attention(q, k, v, attn_mask=allowed, dropout_p=self.dropout if self.training else 0.0)
         return self.out(y.transpose(1, 2).reshape(b, t, w))
 
@@ -77,13 +89,27 @@ class Block(nn.Module):
         self,
         x: torch.Tensor,  # (B, T, W)
         mask: torch.Tensor | None = None,  # (B, T) True for real tokens
-        text: torch.Tensor | None = None,  # (B, L, W)
+        text: torch.Tensor | tuple[torch.Tensor, torch.Tensor] | None = None,  # (B, L, W), or its keys_values
         text_mask: torch.Tensor | None = None,  # (B, L)
         causal: bool = False,
+        keep: slice | None = None,  # the positions whose outputs are wanted (default: all)
     ) -> torch.Tensor:
-        x = x + self.drop(self.self_attn(self.norm1(x), key_mask=mask, causal=causal))
+        """(B, T, W) -> (B, T, W), or (B, T', W) at ``keep``: every token is a key, only those are queries.
+
+        A last layer of which only some positions are read (an encoder's [CLS], the decoder's state
+        tokens) computes only those: the same values, a fraction of the work.
+        """
+        h = self.norm1(x)
+        if keep is None:
+            x = x + self.drop(self.self_attn(h, key_mask=mask, causal=causal))
+        else:
+            x = x[:, keep] + self.drop(self.self_attn(h[:, keep], context=h, key_mask=mask, causal=causal, query_positions=keep))
         if self.cross is not None and text is not None:  # no text (the text-off control): no cross-attention at all
-            x = x + self.drop(self.cross(self.norm2(x), context=text, key_mask=text_mask))
+            h = self.norm2(x)
+            if isinstance(text, torch.Tensor):
+                x = x + self.drop(self.cross(h, context=text, key_mask=text_mask))
+            else:
+                x = x + self.drop(self.cross(h, kv=text, key_mask=text_mask))
         return x + self.ffn(self.norm3(x))
 
 

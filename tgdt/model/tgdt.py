@@ -6,8 +6,14 @@ layers) and their momentum copy, then the text-behaviour encoder (behaviour self
 cross-attention to the text) and the causal decoder that reuses its cross-attention and
 feed-forward layers, then the three losses.
 
-Shapes: B batch, K context steps, T = 3K behaviour tokens (+1 [CLS] in the encoders), L text
-tokens, W model width, E shared embedding width, Q queue length.
+Shapes: B batch, K context steps, T = 3K behaviour tokens (+1 [CLS] in the encoders), U distinct
+texts of a batch, L text tokens, W model width, H heads, E shared embedding width, Q queue length.
+
+Work that cannot change a result is skipped: a last layer computes only the positions read from
+it ([CLS] of the encoders and of the matcher, the state tokens of the decoder), and each
+cross-attention layer computes the keys and values of a distinct text once (:class:`TextMemory`),
+for TBM's pairs and the decoder alike. tests/test_reference.py holds the results to the ones of
+the plain implementation.
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ from __future__ import annotations
 import copy
 import math
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 import torch.nn.functional as F
@@ -68,6 +74,37 @@ class BehaviourTokens(nn.Module):
         return self.norm(tokens), mask
 
 
+@dataclass
+class TextMemory:
+    """Texts as the cross-attention layers read them: each distinct text's keys and values, once.
+
+    ``kv[i]`` holds layer i's keys and values of the U distinct texts, (U, H, L, W/H) each; ``index``
+    (B,) says which text each sample reads. The text-behaviour encoder and the decoder share their
+    cross-attention, so one memory serves TBM's 4n pairs and the decoder's B samples: a gather per
+    sample instead of a (B, L, W) x (W, 2W) product per sample and per layer.
+    """
+
+    kv: list[tuple[torch.Tensor, torch.Tensor]]
+    mask: torch.Tensor  # (U, L) True for real tokens
+    index: torch.Tensor  # (B,)
+
+    def layer(self, i: int) -> tuple[tuple[torch.Tensor, torch.Tensor], torch.Tensor]:
+        """Layer i's per-sample keys and values ((B, H, L, W/H) each) and key mask (B, L)."""
+        k, v = self.kv[i]
+        return (k[self.index], v[self.index]), self.mask[self.index]
+
+    def read_by(self, index: torch.Tensor) -> TextMemory:
+        """The same texts, read by other samples: sample j reads text ``index[j]``."""
+        return replace(self, index=index)
+
+
+def _last_layer_keeps(i: int, layers: int, positions: slice | None) -> slice | None:
+    return positions if i == layers - 1 else None
+
+
+CLS = slice(0, 1)  # the position an encoder's feature is read from
+
+
 class UnimodalEncoders(nn.Module):
     """Text layers and behaviour encoder with shared feed-forward layers, plus their projections."""
 
@@ -87,11 +124,15 @@ class UnimodalEncoders(nn.Module):
         self.text_proj = nn.Linear(w, cfg.embed_dim)
         self.behaviour_proj = nn.Linear(w, cfg.embed_dim)
 
-    def encode_text(self, states: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Pretrained token states (B, L, D) -> text tokens (B, L, W) and the normalised [CLS] feature (B, E)."""
+    def encode_text(self, states: torch.Tensor, mask: torch.Tensor, cls_only: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        """Pretrained token states (B, L, D) -> text tokens (B, L, W) and the normalised [CLS] feature (B, E).
+
+        ``cls_only``: the tokens returned are [CLS] alone (B, 1, W), for a caller that reads the feature only.
+        """
         x = self.text_in(states)
-        for block in self.text_blocks:
-            x = block(x, mask)
+        cls = CLS if cls_only else None
+        for i, block in enumerate(self.text_blocks):
+            x = block(x, mask, keep=_last_layer_keeps(i, len(self.text_blocks), cls))
         x = self.text_norm(x)
         return x, F.normalize(self.text_proj(x[:, 0]), dim=-1)
 
@@ -100,11 +141,15 @@ class UnimodalEncoders(nn.Module):
         cls = self.cls.expand(tokens.shape[0], -1, -1)
         return torch.cat([cls, tokens], 1), torch.cat([torch.ones_like(mask[:, :1]), mask], 1)  # (B, 1+3K, W)
 
-    def encode_behaviour(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
-        """Segment -> behaviour tokens (B, 1+3K, W) and the normalised [CLS] feature (B, E); bidirectional."""
+    def encode_behaviour(self, batch: dict, cls_only: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        """Segment -> behaviour tokens (B, 1+3K, W) and the normalised [CLS] feature (B, E); bidirectional.
+
+        ``cls_only``: the tokens returned are [CLS] alone (B, 1, W).
+        """
         x, mask = self.behaviour_input(batch)
-        for block in self.behaviour_blocks:
-            x = block(x, mask)
+        cls = CLS if cls_only else None
+        for i, block in enumerate(self.behaviour_blocks):
+            x = block(x, mask, keep=_last_layer_keeps(i, len(self.behaviour_blocks), cls))
         x = self.behaviour_norm(x)
         return x, F.normalize(self.behaviour_proj(x[:, 0]), dim=-1)
 
@@ -145,14 +190,30 @@ class TGDT(nn.Module):
     def temperature(self) -> torch.Tensor:
         return self.log_temperature.exp()  # kept in [0.001, 0.5] by tbc_loss, as ALBEF clamps it
 
+    def text_memory(self, text: torch.Tensor, text_mask: torch.Tensor, index: torch.Tensor | None = None) -> TextMemory:
+        """The cross-attention layers' keys and values of text tokens (U, L, W); sample j reads ``index[j]``."""
+        index = torch.arange(len(text), device=text.device) if index is None else index
+        return TextMemory([cross.keys_values(text) for cross in self.cross], text_mask, index)
+
     # ---- decoder: actions ---------------------------------------------------------------------
-    def decode(self, batch: dict, text: torch.Tensor | None, text_mask: torch.Tensor | None) -> torch.Tensor:
-        """Predicted actions (B, K, A) from the state tokens; ``text`` None is the text-off control."""
+    def decode(
+        self,
+        batch: dict,
+        text: TextMemory | torch.Tensor | None,  # a memory, or text tokens (B, L, W); None: the text-off control
+        text_mask: torch.Tensor | None = None,  # (B, L), with text tokens
+        last_only: bool = False,
+    ) -> torch.Tensor:
+        """Predicted actions (B, K, A) from the state tokens; ``last_only``: the last step's only, (B, 1, A)."""
+        if isinstance(text, torch.Tensor):
+            text = self.text_memory(text, text_mask)
         x, mask = self.encoders.tokens(batch)  # (B, 3K, W), no [CLS]
-        for block in self.decoder_blocks:
-            x = block(x, mask, text, text_mask, causal=True)
-        x = self.decoder_norm(x)
-        return self.action_head(x[:, 1::3])  # the state token of each step predicts its action
+        t = x.shape[1]
+        # the state token of each step predicts its action: the last layer computes those only
+        states = slice(t - 2, t - 1) if last_only else slice(1, t, 3)
+        for i, block in enumerate(self.decoder_blocks):
+            kv, kv_mask = text.layer(i) if text is not None else (None, None)
+            x = block(x, mask, kv, kv_mask, causal=True, keep=_last_layer_keeps(i, len(self.decoder_blocks), states))
+        return self.action_head(self.decoder_norm(x))
 
     # ---- the losses -------------------------------------------------------------------------
     def forward(
@@ -179,9 +240,10 @@ class TGDT(nn.Module):
         if text_index is None:
             text_index = torch.arange(len(text_states), device=text_states.device)
         text_u, text_feat_u = self.encoders.encode_text(text_states, text_mask)  # (U, L, W), (U, E)
-        text, text_feat, mask = text_u[text_index], text_feat_u[text_index], text_mask[text_index]
+        memory = self.text_memory(text_u, text_mask, text_index)  # keys and values once per distinct text
+        text_feat = text_feat_u[text_index]
         if use_tbc or use_tbm:
-            _, behaviour_feat = self.encoders.encode_behaviour(batch)
+            _, behaviour_feat = self.encoders.encode_behaviour(batch, cls_only=True)
             ids = description_ids(batch["description"]).to(text_feat.device)
             sim_b2t = behaviour_feat @ text_feat.t() / self.temperature  # (B, B), in-batch, for TBM sampling
             if use_tbc:
@@ -191,11 +253,9 @@ class TGDT(nn.Module):
             if use_tbm:
                 if negative_index is None:
                     raise ValueError("TBM needs negative_index: the same-task negative description of each sample")
-                out["loss_tbm"], metrics = self.tbm_loss(
-                    batch, text, mask, text_u[negative_index], text_mask[negative_index], sim_b2t, anchors
-                )
+                out["loss_tbm"], metrics = self.tbm_loss(batch, memory, negative_index, sim_b2t, anchors)
                 out.update(metrics)
-        actions = self.decode(batch, text, mask)
+        actions = self.decode(batch, memory)
         out["loss_dt"] = masked_action_mse(actions, batch["actions"], batch["mask"])
         return out
 
@@ -207,8 +267,8 @@ class TGDT(nn.Module):
                 self.momentum_update()
             # the momentum text features of the descriptions only (TBM's negatives need none)
             used, inverse = torch.unique(text_index, return_inverse=True)
-            text_feat_m = self.encoders_m.encode_text(text_states[used], text_mask[used])[1][inverse]
-            _, behaviour_feat_m = self.encoders_m.encode_behaviour(batch)
+            text_feat_m = self.encoders_m.encode_text(text_states[used], text_mask[used], cls_only=True)[1][inverse]
+            _, behaviour_feat_m = self.encoders_m.encode_behaviour(batch, cls_only=True)
             text_all = torch.cat([text_feat_m.t(), self.text_queue.clone().detach()], 1)  # (E, B+Q)
             behaviour_all = torch.cat([behaviour_feat_m.t(), self.behaviour_queue.clone().detach()], 1)
             ids_all = torch.cat([ids[None, :], self.id_queue.clone().detach()], 1)  # (1, B+Q)
@@ -230,7 +290,7 @@ class TGDT(nn.Module):
             return torch.randperm(b, device=device)[: self.cfg.tbm_anchors]
         return torch.arange(b, device=device)
 
-    def tbm_loss(self, batch, text, text_mask, negative, negative_mask, sim_b2t, anchors=None):
+    def tbm_loss(self, batch, texts: TextMemory, negative_index, sim_b2t, anchors=None):
         """Eq. (2): matched / mismatched BCE of the text-behaviour encoder, with hard negatives.
 
         Per anchor sample i, four pairs: (b_i, t_i) matched; mismatched (b_i, another task's text
@@ -238,8 +298,9 @@ class TGDT(nn.Module):
         (another task's behaviour drawn by similarity, t_i). Anchors are every sample, or
         ``cfg.tbm_anchors`` random ones: the pairs cost four encoder passes per anchor. An anchor
         with no other task in the batch has no other-task pairs (they are left out of the loss).
-        ``negative`` holds each sample's same-task negative text, or only the anchors' when
-        ``anchors`` is given (so the text layers need not run on the other samples' negatives).
+        ``texts`` reads each sample's description; ``negative_index`` points into the same texts at
+        each sample's same-task negative, or only the anchors' when ``anchors`` is given (so the text
+        layers need not run on the other samples' negatives).
 
         Returns the loss and its metrics: accuracy overall and per pair type (at logit 0), and per
         negative type the ranking accuracy P(logit of the matched pair > logit of that negative) of
@@ -247,28 +308,22 @@ class TGDT(nn.Module):
         tell "learned" from "always says mismatched": both give 0.75 on 1:3 labels).
         """
         b = batch["states"].shape[0]
-        tasks = batch["task"].to(text.device)
+        device = texts.index.device
+        tasks = batch["task"].to(device)
         text_for_b, text_valid = hard_negatives(sim_b2t, tasks)  # (B,), drawn over the whole batch
         behaviour_for_t, behaviour_valid = hard_negatives(sim_b2t.t(), tasks)
         if anchors is None:  # negatives are given per sample: take the anchors' own
-            anchors = self.tbm_anchor_indices(b, text.device)
-            negative, negative_mask = negative[anchors], negative_mask[anchors]
+            anchors = self.tbm_anchor_indices(b, device)
+            negative_index = negative_index[anchors]
         n = len(anchors)
         tokens, behaviour_mask = self.encoders.behaviour_input(batch)  # raw embeddings, as BLIP (see match)
-        length = max(text.shape[1], negative.shape[1])
-
-        def pad(x, m):
-            return F.pad(x, (0, 0, 0, length - x.shape[1])), F.pad(m, (0, length - m.shape[1]))
-
         own, other = anchors, text_for_b[anchors]
-        texts = [pad(text[own], text_mask[own]), pad(text[other], text_mask[other]),
-                 pad(negative, negative_mask), pad(text[own], text_mask[own])]
+        text_rows = torch.cat([texts.index[own], texts.index[other], negative_index, texts.index[own]])
         partners = torch.cat([own, own, own, behaviour_for_t[anchors]])
         logits = self.match(
             tokens[partners],  # (4n, 1+3K, W)
             behaviour_mask[partners],
-            torch.cat([t for t, _ in texts]),
-            torch.cat([m for _, m in texts]),
+            texts.read_by(text_rows),
         ).float().view(4, n)  # rows: matched, other-task text, same-task text, other-task behaviour
         labels = torch.zeros(4, n, device=logits.device)
         labels[0] = 1.0
@@ -289,7 +344,7 @@ class TGDT(nn.Module):
                     metrics[f"tbm_rank_{name}"] = ((logits[0] > logits[row]).float() * w).sum() / w.sum().clamp(min=1)
         return loss, metrics
 
-    def match(self, tokens, behaviour_mask, text, text_mask) -> torch.Tensor:
+    def match(self, tokens, behaviour_mask, texts: TextMemory) -> torch.Tensor:
         """Matched-ness logit of each (behaviour, text) pair, from the [CLS] of the text-behaviour encoder.
 
         The text-behaviour encoder is BLIP's design: it *shares* the behaviour encoder's
@@ -301,16 +356,18 @@ class TGDT(nn.Module):
         input distributions at once.
         """
         x = tokens
-        for block in self.match_blocks:
-            x = block(x, behaviour_mask, text, text_mask)
+        for i, block in enumerate(self.match_blocks):  # the last layer computes [CLS] alone
+            kv, kv_mask = texts.layer(i)
+            x = block(x, behaviour_mask, kv, kv_mask, keep=_last_layer_keeps(i, len(self.match_blocks), CLS))
         return self.match_head(self.match_norm(x)[:, 0]).squeeze(-1)
 
     # ---- momentum -----------------------------------------------------------------------------
     @torch.no_grad()
     def momentum_update(self) -> None:
         m = self.cfg.momentum
-        for p, p_m in zip(self.encoders.parameters(), self.encoders_m.parameters()):
-            p_m.mul_(m).add_(p.detach(), alpha=1 - m)
+        online, momentum = list(self.encoders.parameters()), list(self.encoders_m.parameters())
+        torch._foreach_mul_(momentum, m)  # one fused kernel over all tensors: p_m = m p_m + (1 - m) p
+        torch._foreach_add_(momentum, [p.detach() for p in online], alpha=1 - m)
 
     @torch.no_grad()
     def _enqueue(self, text_feat: torch.Tensor, behaviour_feat: torch.Tensor, ids: torch.Tensor) -> None:
