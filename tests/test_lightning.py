@@ -105,3 +105,37 @@ def test_an_over_long_free_form_text_is_cut_with_a_warning(text_module):
     with pytest.warns(UserWarning, match="cut to the text encoder's 512"):
         _, mask = encoder._encode(["run " * 600])
     assert int(mask.sum()) == 512
+
+
+def test_learning_rate_warms_up_then_stays_or_decays_on_a_cosine():
+    from tgdt.model.lightning import lr_factor
+
+    assert [lr_factor(s, 4) for s in (0, 1, 3, 4, 500)] == [0.25, 0.5, 1.0, 1.0, 1.0]
+    cosine = [lr_factor(s, 4, "cosine", 104, 0.1) for s in (3, 4, 54, 104, 200)]
+    assert cosine[:2] == [1.0, 1.0] and cosine[2] == pytest.approx(0.55) and cosine[3:] == [pytest.approx(0.1)] * 2
+
+
+def test_cosine_schedule_reaches_the_floor_at_the_last_step(text_module):
+    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, lr=1e-3,
+                        lr_schedule="cosine", min_lr_ratio=0.2)
+    module.text_encoder = text_module.text_encoder
+    seen = []
+
+    class Watch(L.Callback):
+        def on_train_batch_start(self, trainer, *args):
+            seen.append(trainer.optimizers[0].param_groups[0]["lr"])
+
+    trainer = L.Trainer(max_steps=5, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, accelerator="cpu", callbacks=[Watch()])
+    trainer.fit(module, DataLoader(_stream(), batch_size=6))
+    assert seen[:2] == [pytest.approx(1e-3)] * 2 and seen[-1] < seen[2] < seen[1]
+    assert module.lr_schedulers().get_last_lr()[0] == pytest.approx(2e-4)  # after the last step: the floor
+
+
+def test_cosine_schedule_needs_more_steps_than_the_warm_up(text_module):
+    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=50, lr_schedule="cosine")
+    module.text_encoder = text_module.text_encoder
+    trainer = L.Trainer(max_steps=10, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, accelerator="cpu")
+    with pytest.raises(ValueError, match=r"lr_schedule 'cosine' needs trainer.max_steps above warmup_steps \(50\), got 10"):
+        trainer.fit(module, DataLoader(_stream(), batch_size=6))

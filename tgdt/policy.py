@@ -132,7 +132,7 @@ class TGDTPolicy:
         states, mask, (index,) = self.module.text_encoder.unique(self.texts)
         model = self.module.model
         text, _ = model.encoders.encode_text(states.to(self.device), mask.to(self.device))
-        return model.text_memory(text, mask.to(self.device), index.to(self.device))
+        return model.text_memory(text, mask.to(self.device), index.to(self.device)).per_sample()
 
     def reset(self) -> None:
         """Start new episodes in every environment: empty context, return-to-go back to the target."""
@@ -189,7 +189,9 @@ class TGDTPolicy:
         c["returns_to_go"][:, -1, 0] = self.rtg
         c["timesteps"][:, -1] = self.t
         c["mask"][:, -1] = True
-        batch = {k: v.to(self.device) for k, v in c.items()}
+        # the first K - 1 steps: only the steps so far (the left padding is masked anyway: the same actions)
+        real = slice(max(0, self.k - self.t - 1), self.k)
+        batch = {k: v[:, real].to(self.device) for k, v in c.items()}
         action = self.module.model.decode(batch, self.text, last_only=True)[:, -1].float().cpu()  # (N, A)
         c["actions"][:, -1] = action
         self.t += 1

@@ -87,6 +87,8 @@ class TGDTModule(L.LightningModule):
         lr: float = 1e-4,
         weight_decay: float = 1e-4,
         warmup_steps: int = 10_000,
+        lr_schedule: str = "constant",
+        min_lr_ratio: float = 0.1,
         eval_episodes: int = 50,
         eval_seed: int = 0,
         eval_tasks: list[int] | None = None,
@@ -104,6 +106,8 @@ class TGDTModule(L.LightningModule):
             text: False trains the text-off control (no task information at all).
             weight_tbc, weight_tbm, weight_dt: loss weights (paper: all 1).
             lr, weight_decay, warmup_steps: AdamW and its linear warm-up (paper: 1e-4, 1e-4, 10k).
+            lr_schedule: after the warm-up, "constant" (the paper) or "cosine": a cosine decay to
+                ``min_lr_ratio * lr`` at the trainer's last step (nanoGPT's schedule).
             eval_episodes: zero-shot episodes per test task in validation and test (paper: 50).
             eval_seed: seed of the evaluation environments' resets (episode i resets with seed + i).
             eval_tasks: the test tasks to evaluate (None: all of the benchmark's test tasks).
@@ -260,15 +264,35 @@ class TGDTModule(L.LightningModule):
 
         Biases, LayerNorm weights, embeddings (timesteps, [CLS]) and the TBC temperature are not
         decayed: shrinking them towards 0 has no regularising meaning (a temperature pulled to 1,
-        a LayerNorm gain to 0). Linear warm-up of ``warmup_steps``.
+        a LayerNorm gain to 0). Linear warm-up of ``warmup_steps``, then ``lr_schedule``.
         """
         hp = self.hparams
         decay, no_decay = decay_groups(self)
         optimizer = torch.optim.AdamW(
             [{"params": decay, "weight_decay": hp.weight_decay}, {"params": no_decay, "weight_decay": 0.0}], lr=hp.lr
         )
-        warmup = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda step: min(1.0, (step + 1) / max(1, hp.warmup_steps)))
-        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": warmup, "interval": "step"}}
+        total = None
+        if hp.lr_schedule == "cosine":
+            total = int(self.trainer.estimated_stepping_batches)
+            if total == float("inf") or total <= hp.warmup_steps:
+                raise ValueError(f"lr_schedule 'cosine' needs trainer.max_steps above warmup_steps ({hp.warmup_steps}), "
+                                 f"got {self.trainer.max_steps}")
+        schedule = torch.optim.lr_scheduler.LambdaLR(
+            optimizer, lambda step: lr_factor(step, hp.warmup_steps, hp.lr_schedule, total, hp.min_lr_ratio)
+        )
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
+
+
+def lr_factor(step: int, warmup: int, schedule: str = "constant", total: int | None = None, min_ratio: float = 0.1) -> float:
+    """The learning rate at optimiser step ``step`` as a fraction of ``lr``: linear warm-up, then constant or cosine."""
+    import math
+
+    if step < warmup:
+        return (step + 1) / warmup
+    if schedule == "constant":
+        return 1.0
+    progress = min(1.0, (step - warmup) / max(1, total - warmup))
+    return min_ratio + (1 - min_ratio) * 0.5 * (1 + math.cos(math.pi * progress))
 
 
 def decay_groups(module: torch.nn.Module) -> tuple[list[torch.nn.Parameter], list[torch.nn.Parameter]]:

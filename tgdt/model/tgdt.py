@@ -87,15 +87,23 @@ class TextMemory:
     kv: list[tuple[torch.Tensor, torch.Tensor]]
     mask: torch.Tensor  # (U, L) True for real tokens
     index: torch.Tensor  # (B,)
+    gathered: bool = False  # True: kv and mask already hold one row per sample (U = B, index 0..B-1)
 
     def layer(self, i: int) -> tuple[tuple[torch.Tensor, torch.Tensor], torch.Tensor]:
         """Layer i's per-sample keys and values ((B, H, L, W/H) each) and key mask (B, L)."""
         k, v = self.kv[i]
+        if self.gathered:
+            return (k, v), self.mask
         return (k[self.index], v[self.index]), self.mask[self.index]
 
     def read_by(self, index: torch.Tensor) -> TextMemory:
         """The same texts, read by other samples: sample j reads text ``index[j]``."""
         return replace(self, index=index)
+
+    def per_sample(self) -> TextMemory:
+        """The keys and values gathered once for every sample, for a memory read many times (a rollout)."""
+        kv = [(k[self.index], v[self.index]) for k, v in self.kv]
+        return TextMemory(kv, self.mask[self.index], torch.arange(len(self.index), device=self.index.device), gathered=True)
 
 
 def _last_layer_keeps(i: int, layers: int, positions: slice | None) -> slice | None:
