@@ -208,3 +208,31 @@ def test_a_quoted_expected_return_of_zero_is_the_target(trained):
     _, ckpt = trained
     policy = TGDTPolicy.from_checkpoint(ckpt, "Run forward. Good runs yield an expected return of 0.0.")
     assert policy.target_returns.item() == 0.0  # not the training tasks' mean
+
+
+@pytest.mark.slow
+def test_fit_on_two_processes_fills_the_queues_from_both_and_writes_one_checkpoint(tmp_path, tiny_data):
+    """`tgdt fit --trainer.strategy ddp --trainer.devices 2` (gloo, CPU): the real launcher, 2 processes."""
+    import json
+    import os
+    import shutil
+    import subprocess
+
+    out = tmp_path / "ddp"
+    command = [shutil.which("tgdt"), "fit", "--config", str(REPO / "conf" / "cheetah_dir.yaml"),
+               "--data.init_args.quality", "expert", "--data.init_args.data_root", str(tiny_data),
+               "--trainer.default_root_dir", str(out), "--trainer.logger.init_args.save_dir", str(out), *TINY,
+               "--trainer.strategy", "ddp", "--trainer.devices", "2", "--trainer.accelerator", "cpu"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=tmp_path,
+                          env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert done.returncode == 0, done.stderr[-3000:]
+    [ckpt] = out.glob("**/checkpoints/last.ckpt")
+    state = torch.load(ckpt, map_location="cpu", weights_only=False)["state_dict"]
+    # 4 steps x 4 segments x 2 ranks went into the queues: both ranks' momentum features
+    assert int(state["model.queue_ptr"]) == 4 * 4 * 2
+    ids = state["model.id_queue"][0]
+    assert (ids[:32] != -100).all() and (ids[32:] == -100).all()
+    [result] = out.glob("**/zero_shot/val_step4.json")  # evaluated once, by rank 0
+    assert set(json.loads(result.read_text())["tasks"]) == {"0", "1"}
+    module = TGDTModule.from_checkpoint(ckpt)
+    assert int(module.model.queue_ptr) == 32

@@ -139,3 +139,14 @@ def test_cosine_schedule_needs_more_steps_than_the_warm_up(text_module):
                         enable_model_summary=False, accelerator="cpu")
     with pytest.raises(ValueError, match=r"lr_schedule 'cosine' needs trainer.max_steps above warmup_steps \(50\), got 10"):
         trainer.fit(module, DataLoader(_stream(), batch_size=6))
+
+
+def test_each_process_of_a_multi_process_run_draws_its_own_segments(monkeypatch):
+    import tgdt.data.datamodule as dm
+
+    def first(rank):
+        monkeypatch.setattr(dm, "_global_rank", lambda: rank)
+        return next(iter(_stream()))["states"]
+
+    assert torch.equal(first(0), first(0))  # seeded
+    assert not torch.equal(first(0), first(1))  # rank 1 draws other segments than rank 0

@@ -31,11 +31,19 @@ from tgdt.tasks import load_suite, with_trajectory_return
 # Return-to-go is divided by this before it enters the model (Prompt-DT's scale for MuJoCo).
 RTG_SCALE = {"cheetah_dir": 500.0, "cheetah_vel": 500.0, "ant_dir": 500.0, "metaworld": 1000.0}
 
+def _global_rank() -> int:
+    import torch.distributed as dist
+
+    return dist.get_rank() if dist.is_available() and dist.is_initialized() else 0
+
+
 class SegmentStream(IterableDataset):
     """Task-balanced random segments, ``samples`` per pass (an epoch); every pass draws new ones.
 
     Seeded: pass n of a single process draws from (seed, n); a DataLoader worker draws from
     (seed, the worker's per-epoch torch seed), which Lightning's seed_everything makes repeatable.
+    In multi-process training (DDP) rank r > 0 draws from (seed, n, r): every rank its own
+    segments, ``samples`` per pass each (the batch size is per process).
     """
 
     def __init__(self, episodes: dict[int, list[Episode]], context_length: int, state_mean: np.ndarray,
@@ -65,11 +73,12 @@ class SegmentStream(IterableDataset):
 
     def __iter__(self) -> Iterator[dict]:
         info = get_worker_info()
+        rank = _global_rank()
         if info is None:
-            rng, count = np.random.default_rng([self.seed, self._passes]), self.samples
+            rng, count = np.random.default_rng([self.seed, self._passes] + ([rank] if rank else [])), self.samples
             self._passes += 1
-        else:
-            rng = np.random.default_rng([self.seed, info.seed % 2**32])
+        else:  # the worker seed already differs by rank (Lightning seeds workers with the global rank)
+            rng = np.random.default_rng([self.seed, info.seed % 2**32] + ([rank] if rank else []))
             count = self.samples // info.num_workers + (info.id < self.samples % info.num_workers)
         produced = 0
         while produced < count:

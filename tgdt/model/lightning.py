@@ -213,17 +213,23 @@ class TGDTModule(L.LightningModule):
 
         from tgdt.evaluation import format_result, write_result
 
-        # the data module hands over every test task; eval_tasks narrows them
-        result = self.zero_shot(self.hparams.eval_tasks if self.hparams.eval_tasks is not None else [int(t) for t in tasks])
-        result["global_step"] = int(self.global_step)
-        self.log(f"{split}/return", result["mean_return"], batch_size=1)
+        # the data module hands over every test task; eval_tasks narrows them. In multi-process
+        # training rank 0 rolls out every episode and the others receive its result: one evaluation
+        result = None
+        if self.trainer.is_global_zero:
+            result = self.zero_shot(self.hparams.eval_tasks if self.hparams.eval_tasks is not None else [int(t) for t in tasks])
+            result["global_step"] = int(self.global_step)
+        if self.trainer.world_size > 1:
+            result = self.trainer.strategy.broadcast(result, src=0)
+        log = dict(batch_size=1, sync_dist=self.trainer.world_size > 1)  # the same value on every rank
+        self.log(f"{split}/return", result["mean_return"], **log)
         for task, entry in result["tasks"].items():
-            self.log(f"{split}/return/{task}", entry["mean_return"], batch_size=1)
+            self.log(f"{split}/return/{task}", entry["mean_return"], **log)
         if "success_rate" in result:
-            self.log(f"{split}/success_rate", result["success_rate"], batch_size=1)
+            self.log(f"{split}/success_rate", result["success_rate"], **log)
+        folder = Path(self.trainer.log_dir or self.trainer.default_root_dir)  # every rank: log_dir is a collective
         if self.trainer.is_global_zero:
             print(f"\n[step {self.global_step}] " + format_result(result), flush=True)
-            folder = Path(self.trainer.log_dir or self.trainer.default_root_dir)
             write_result(result, folder / "zero_shot" / f"{split}_step{self.global_step}.json")
 
     # ---- what a checkpoint keeps ------------------------------------------------------------

@@ -379,6 +379,8 @@ class TGDT(nn.Module):
 
     @torch.no_grad()
     def _enqueue(self, text_feat: torch.Tensor, behaviour_feat: torch.Tensor, ids: torch.Tensor) -> None:
+        """Push the momentum features of every rank's batch (ALBEF): each rank keeps the same queues."""
+        text_feat, behaviour_feat, ids = (concat_all_gather(x) for x in (text_feat, behaviour_feat, ids))
         n, ptr, q = len(ids), int(self.queue_ptr), self.cfg.queue_size
         idx = (ptr + torch.arange(n, device=ids.device)) % q
         self.text_queue[:, idx] = text_feat.t().to(self.text_queue.dtype)  # autocast may hand in bf16
@@ -415,6 +417,23 @@ def hard_negatives(sim: torch.Tensor, tasks: torch.Tensor) -> tuple[torch.Tensor
         valid = weights.sum(1) > 0
         weights[~valid] = torch.eye(len(tasks), device=sim.device)[~valid]
         return torch.multinomial(weights, 1).squeeze(1), valid
+
+
+@torch.no_grad()
+def concat_all_gather(x: torch.Tensor) -> torch.Tensor:
+    """``x`` of every rank, concatenated along dim 0 in rank order (ALBEF's); ``x`` itself in one process.
+
+    Only the queues need other ranks' features. TBC's in-batch terms and TBM's hard negatives
+    stay per rank: each rank draws its negatives from its own batch (BLIP gathers them, with
+    gradients; with 16 segments per rank the rank's batch already holds several tasks).
+    """
+    import torch.distributed as dist
+
+    if not (dist.is_available() and dist.is_initialized()) or dist.get_world_size() == 1:
+        return x
+    out = [torch.empty_like(x) for _ in range(dist.get_world_size())]
+    dist.all_gather(out, x.contiguous())
+    return torch.cat(out)
 
 
 def masked_action_mse(predicted: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
