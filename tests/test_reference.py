@@ -14,7 +14,7 @@ import pytest
 import torch
 
 sys.path.insert(0, str(Path(__file__).parent / "data"))
-import reference as ref  # noqa: E402
+import reference as ref
 
 RECORDED = json.loads((Path(__file__).parent / "data" / "reference_tgdt.json").read_text())
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
-import reference as ref  # noqa: E402
+import reference as ref
 
 
 def record() -> dict:
@@ -51,7 +51,7 @@ def record() -> dict:
     actions = []
     for t in range(len(observations)):
         actions.append(policy.act(observations[t].numpy(), None if t == 0 else rewards[t - 1].numpy()).tolist())
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False).stdout.strip()
     return {"commit": commit, "torch": torch.__version__, "training": training, "episode_actions": actions}
 
 

@@ -20,9 +20,9 @@ STATE_DIM, ACT_DIM = 5, 3
 def config(**changes):
     from tgdt.model.tgdt import TGDTConfig
 
-    base = dict(state_dim=STATE_DIM, act_dim=ACT_DIM, text_width=TEXT_WIDTH, context_length=K, width=WIDTH,
-                layers=LAYERS, heads=HEADS, dropout=0.0, attention_dropout=0.0, embed_dim=16, queue_size=64,
-                tbm_anchors=8)
+    base = {"state_dim": STATE_DIM, "act_dim": ACT_DIM, "text_width": TEXT_WIDTH, "context_length": K, "width": WIDTH,
+            "layers": LAYERS, "heads": HEADS, "dropout": 0.0, "attention_dropout": 0.0, "embed_dim": 16,
+            "queue_size": 64, "tbm_anchors": 8}
     return TGDTConfig(**{**base, **changes})
 
 

@@ -221,7 +221,7 @@ class TGDTModule(L.LightningModule):
             result["global_step"] = int(self.global_step)
         if self.trainer.world_size > 1:
             result = self.trainer.strategy.broadcast(result, src=0)
-        log = dict(batch_size=1, sync_dist=self.trainer.world_size > 1)  # the same value on every rank
+        log = {"batch_size": 1, "sync_dist": self.trainer.world_size > 1}  # the same value on every rank
         self.log(f"{split}/return", result["mean_return"], **log)
         for task, entry in result["tasks"].items():
             self.log(f"{split}/return/{task}", entry["mean_return"], **log)
