@@ -11,6 +11,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v tgdt >/dev/null || { echo "tgdt is not on PATH: activate the environment tgdt is installed in" >&2; exit 2; }
 RUNS=${RUNS:-runs/acceptance}
+# peak resident memory of each fit (GNU time's %M, in KB), where /usr/bin/time is installed
+measured() { local file=$1; shift; if [ -x /usr/bin/time ]; then /usr/bin/time -f %M -o "$file" "$@"; else "$@"; fi; }
 read -r -a extra_all <<<"${EXTRA:-}"
 for spec in "$@"; do
   IFS=: read -r benchmark variant seed <<<"$spec"
@@ -26,10 +28,11 @@ for spec in "$@"; do
   esac
   rm -rf "$out"; mkdir -p "$out"
   start=$(date +%s)
-  if tgdt fit --config "conf/$benchmark.yaml" --seed_everything "$seed" "${extra[@]}" "${extra_all[@]}" \
+  if measured "$out/max_rss_kb" tgdt fit --config "conf/$benchmark.yaml" --seed_everything "$seed" "${extra[@]}" "${extra_all[@]}" \
       --trainer.default_root_dir "$out" --trainer.logger.init_args.save_dir "$out" \
       --trainer.enable_progress_bar false > "$out/fit.log" 2>&1; then
-    echo "{\"wall_s\": $(( $(date +%s) - start )), \"extra\": \"${EXTRA:-}\", \"machine\": \"$(uname -m), $(nproc) cores, OMP_NUM_THREADS=${OMP_NUM_THREADS:-unset}\"}" > "$out/done.json"
+    rss=$(tail -n1 "$out/max_rss_kb" 2>/dev/null || echo null)
+    echo "{\"wall_s\": $(( $(date +%s) - start )), \"max_rss_kb\": ${rss:-null}, \"extra\": \"${EXTRA:-}\", \"machine\": \"$(uname -m), $(nproc) cores, OMP_NUM_THREADS=${OMP_NUM_THREADS:-unset}\"}" > "$out/done.json"
     echo "done $spec in $(( $(date +%s) - start )) s"
   else
     echo "FAILED $spec (see $out/fit.log)" >&2
