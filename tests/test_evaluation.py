@@ -62,3 +62,37 @@ def test_evaluate_counts_a_success_that_happens_on_the_last_step(monkeypatch):
     result = evaluate(lambda texts, targets: RandomPolicy(len(texts), 4), suite, [ZeroShotTask(task, "reach", 500.0)],
                       episodes=2, seed=0)
     assert result["success_rate"] == pytest.approx(1.0)
+
+
+class ObservationPolicy:
+    """Acts from the observation alone (no state across steps): the same actions in any batch."""
+
+    sizes = []
+
+    def __init__(self, n, act_dim):
+        self.n, self.act_dim = n, act_dim
+        ObservationPolicy.sizes.append(n)
+
+    def reset(self):
+        pass
+
+    def act(self, observations, rewards=None):
+        return np.tanh(observations[:, : self.act_dim] * 3.0).astype(np.float32)
+
+
+def test_evaluation_in_waves_of_environments_gives_the_same_episodes():
+    suite = load_suite("cheetah_dir")
+    tasks = [ZeroShotTask(0, "forward", 100.0), ZeroShotTask(1, "backward", 100.0)]
+    ObservationPolicy.sizes = []
+    whole = evaluate(lambda texts, targets: ObservationPolicy(len(texts), 6), suite, tasks, episodes=3, seed=5)
+    waves = evaluate(lambda texts, targets: ObservationPolicy(len(texts), 6), suite, tasks, episodes=3, seed=5, max_envs=4)
+    assert ObservationPolicy.sizes == [6, 4, 2]  # at most 4 environments alive at once
+    for task in ("0", "1"):
+        assert whole["tasks"][task]["returns"] == waves["tasks"][task]["returns"]
+    assert len(set(whole["tasks"]["0"]["returns"])) == 3  # each episode its own reset seed
+
+
+def test_evaluation_refuses_a_wave_of_no_environments():
+    with pytest.raises(ValueError, match="max_envs must be a positive number of environments or None, got 0"):
+        evaluate(lambda texts, targets: ObservationPolicy(len(texts), 6), load_suite("cheetah_dir"),
+                 [ZeroShotTask(0, "forward", 100.0)], episodes=1, max_envs=0)

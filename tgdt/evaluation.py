@@ -52,13 +52,33 @@ def evaluate(
     episodes: int = 50,
     seed: int = 0,
     progress: bool = False,
+    max_envs: int | None = None,
 ) -> dict:
-    """Roll out ``episodes`` episodes of every task at once; per-task and mean returns (and success)."""
-    import gymnasium
+    """Roll out ``episodes`` episodes of every task at once; per-task and mean returns (and success).
 
+    ``max_envs`` bounds the environments alive at once: the episodes then run in waves of at most
+    that many (a Meta-World environment holds ~20 MB, so 250 of them ~5 GB). Episode i of the
+    whole evaluation resets with ``seed + i`` whatever the waves, so the result does not depend on them.
+    """
     if episodes < 1:
         raise ValueError(f"episodes must be positive, got {episodes}")
+    if max_envs is not None and max_envs < 1:
+        raise ValueError(f"max_envs must be a positive number of environments or None, got {max_envs}")
     slots = [(t, e) for t in tasks for e in range(episodes)]
+    wave = len(slots) if max_envs is None else max_envs
+    returns, lengths, success = [], [], []
+    for start in range(0, len(slots), wave):
+        r, n, s = _rollout(make_policy, suite, slots[start : start + wave], seed + start, progress)
+        returns.append(r), lengths.append(n), success.append(s)
+    metaworld = suite.family == "metaworld"
+    return summarise(suite, tasks, episodes, seed, np.concatenate(returns), np.concatenate(lengths),
+                     np.concatenate(success) if metaworld else None)
+
+
+def _rollout(make_policy, suite: TaskSuite, slots, seed: int, progress: bool):
+    """Every (task, episode) of ``slots`` side by side in one vector env; slot i resets with ``seed + i``."""
+    import gymnasium
+
     metaworld = suite.family == "metaworld"
 
     def factory(task: int, episode: int):
@@ -75,7 +95,7 @@ def evaluate(
     returns, lengths = np.zeros(n), np.zeros(n, dtype=int)
     success, alive = np.zeros(n), np.ones(n, dtype=bool)
     rewards = None
-    with _bar(progress, suite.episode_length, f"zero-shot {suite.name}: {len(tasks)} tasks x {episodes} episodes") as bar:
+    with _bar(progress, suite.episode_length, f"zero-shot {suite.name}: {n} episodes") as bar:
         while alive.any():
             actions = policy.act(observations, rewards)
             observations, rewards, terminated, truncated, info = envs.step(actions)
@@ -86,7 +106,7 @@ def evaluate(
             alive &= ~(terminated | truncated)  # a finished env restarts (SAME_STEP); its new episode is not counted
             bar()
     envs.close()
-    return summarise(suite, tasks, episodes, seed, returns, lengths, success if metaworld else None)
+    return returns, lengths, success
 
 
 def step_info(info: dict, key: str, done: np.ndarray) -> np.ndarray:

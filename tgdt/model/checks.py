@@ -46,6 +46,8 @@ def check_options(options: dict) -> None:
         fail("lr_schedule", "'constant' or 'cosine'")
     if not (number(options["min_lr_ratio"]) and 0 <= options["min_lr_ratio"] <= 1):
         fail("min_lr_ratio", "a number in [0, 1]")
+    if options["eval_max_envs"] is not None and not (integer(options["eval_max_envs"]) and options["eval_max_envs"] > 0):
+        fail("eval_max_envs", "null (every episode at once) or a positive integer")
     for name in ("tbc", "tbm", "text"):
         if not isinstance(options[name], bool):
             fail(name, "true or false")

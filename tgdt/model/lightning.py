@@ -91,6 +91,7 @@ class TGDTModule(L.LightningModule):
         min_lr_ratio: float = 0.1,
         eval_episodes: int = 50,
         eval_seed: int = 0,
+        eval_max_envs: int | None = None,
         eval_tasks: list[int] | None = None,
     ):
         """
@@ -110,6 +111,8 @@ class TGDTModule(L.LightningModule):
                 ``min_lr_ratio * lr`` at the trainer's last step (nanoGPT's schedule).
             eval_episodes: zero-shot episodes per test task in validation and test (paper: 50).
             eval_seed: seed of the evaluation environments' resets (episode i resets with seed + i).
+            eval_max_envs: environments alive at once in an evaluation (None: every episode at once;
+                conf/ml10.yaml and conf/ml45.yaml set 50: a Meta-World environment holds ~20 MB).
             eval_tasks: the test tasks to evaluate (None: all of the benchmark's test tasks).
         """
         check_options(locals())  # every bad value in one line, before anything is built
@@ -198,7 +201,7 @@ class TGDTModule(L.LightningModule):
         try:
             return evaluate(lambda texts, targets: TGDTPolicy(self, texts, targets), suite, todo,
                             hp.eval_episodes if episodes is None else episodes, hp.eval_seed if seed is None else seed,
-                            progress)
+                            progress, hp.get("eval_max_envs"))
         finally:
             self.train(was_training)
 
