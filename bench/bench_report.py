@@ -1,0 +1,85 @@
+"""README's performance section, from the bench JSONs (no hand-copied figures).
+
+    python bench/bench_report.py            # prints the section
+    python bench/bench_report.py --readme   # writes it into README.md between its markers
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+START, END = "<!-- bench_report.py: start -->", "<!-- bench_report.py: end -->"
+
+
+def section(speed: dict, bf16: dict | None) -> str:
+    t, e, x = speed["training_steps_per_s"], speed["zero_shot_evaluation"], speed.get("speedup", {})
+    machine = speed["machine"]
+    lines = [
+        f"`bench/results/cheetah_vel_cpu.json` (revision {speed['revision']}; {machine['processor']}, "
+        f"{machine['cpu_count']} cores, torch {machine['torch']}, load average {machine.get('load_average_1min_at_start', float('nan')):.2f} "
+        f"at the start; every figure from one run, each in a fresh process). Training at {speed['train_threads']} thread, Cheetah-vel medium, "
+        f"conf/cheetah_vel.yaml's model and batch of {speed['data']['batch_size']} segments:",
+        "",
+        "| training steps/s | fp32 | bf16 autocast |",
+        "|---|---|---|",
+        f"| TG-DT (TBC + TBM + DT), this revision | {t['tgdt_full_fp32']:.2f} | {t['tgdt_full_bf16']:.2f} |",
+    ]
+    for rev, ref in speed.get("reference", {}).items():
+        lines.append(f"| TG-DT at {rev} | {ref['training_steps_per_s']['tgdt_full_fp32']:.2f} | |")
+    lines += [
+        f"| text-off control | {t['tgdt_text_off_fp32']:.2f} | |",
+        f"| Hugging Face `DecisionTransformerModel`, same size | {t['hf_decision_transformer_fp32']:.2f} | |",
+        "",
+        f"Zero-shot evaluation of {e['tasks']} test tasks x {e['episodes_per_task']} episodes at "
+        f"{speed['eval_threads']} threads:",
+        "",
+        "| evaluation | seconds | peak memory |",
+        "|---|---|---|",
+        f"| batched, this revision, fp32 | {e['batched_s_fp32']:.1f} | {e['peak_rss_mb_fp32']:.0f} MB |",
+        f"| batched, this revision, bf16 autocast | {e['batched_s_bf16']:.1f} | {e['peak_rss_mb_bf16']:.0f} MB |",
+    ]
+    for rev, ref in speed.get("reference", {}).items():
+        lines.append(f"| batched, {rev}, fp32 | {ref['zero_shot_batched_s_fp32']:.1f} | |")
+    if "unbatched_full_recompute" in e:
+        u = e["unbatched_full_recompute"]
+        lines.append(f"| one episode at a time, window recomputed each step ({u['revision']}; {u['note']}) | "
+                     f"{u['estimate_s']:.0f} | |")
+    if x:
+        lines += ["", "Speed-ups: " + ", ".join(f"{k.replace('_', ' ')} {v:.2f}x" for k, v in x.items()) + "."]
+    if bf16:
+        lines += [
+            "",
+            f"bf16 inference on {len(bf16['checkpoints'])} trained Cheetah-vel checkpoints "
+            f"(`bench/results/bf16_inference_cheetah_vel.json`, {bf16['machine']['threads']} threads): zero-shot return "
+            f"{bf16['fp32_mean_std'][0]:.1f} +- {bf16['fp32_mean_std'][1]:.1f} in fp32 against "
+            f"{bf16['bf16_mean_std'][0]:.1f} +- {bf16['bf16_mean_std'][1]:.1f} in bf16 (mean absolute difference per "
+            f"checkpoint {bf16['mean_abs_difference']:.1f}), {bf16['speedup']:.2f}x faster.",
+        ]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--readme", action="store_true", help="write the section into README.md")
+    args = parser.parse_args()
+    speed = json.loads((REPO / "bench/results/cheetah_vel_cpu.json").read_text())
+    bf16_path = REPO / "bench/results/bf16_inference_cheetah_vel.json"
+    bf16 = json.loads(bf16_path.read_text()) if bf16_path.is_file() else None
+    text = section(speed, bf16)
+    if not args.readme:
+        print(text)
+        return
+    readme = REPO / "README.md"
+    content = readme.read_text()
+    if START not in content or END not in content:
+        raise SystemExit(f"README.md has no {START} ... {END} markers")
+    head, rest = content.split(START, 1)
+    _, tail = rest.split(END, 1)
+    readme.write_text(head + START + "\n" + text + "\n" + END + tail)
+
+
+if __name__ == "__main__":
+    main()
