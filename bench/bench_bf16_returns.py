@@ -15,7 +15,6 @@ import json
 import os
 import platform
 import time
-from pathlib import Path
 
 import torch
 
@@ -32,7 +31,7 @@ def main() -> None:
     import numpy as np
 
     from tgdt.model.lightning import TGDTModule
-    from tgdt.utils.io import atomic_path
+    from tgdt.evaluation import write_result
 
     rows = []
     for path in args.checkpoints:
@@ -59,10 +58,7 @@ def main() -> None:
         "bf16_within_fp32_spread": bool(fp32.min() <= bf16.mean() <= fp32.max()),
         "speedup": float(np.mean([r["seconds_fp32"] / r["seconds_bf16"] for r in rows])),
     }
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out) as tmp:
-        tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    write_result(summary, args.out)  # atomically
     print(json.dumps(summary, indent=2))
 
 

@@ -260,12 +260,9 @@ def main() -> None:
     if "unbatched_full_recompute" in evaluation:
         speedup["evaluation_fp32_vs_unbatched"] = evaluation["unbatched_full_recompute"]["estimate_s"] / evaluation["batched_s_fp32"]
     result["speedup"] = speedup
-    from tgdt.utils.io import atomic_path
+    from tgdt.evaluation import write_result
 
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out) as tmp:
-        tmp.write_text(json.dumps(result, indent=2) + "\n")
+    write_result(result, args.out)  # atomically
     print(json.dumps(result, indent=2))
 
 
