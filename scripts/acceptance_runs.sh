@@ -32,7 +32,7 @@ for spec in "$@"; do
       --trainer.default_root_dir "$out" --trainer.logger.init_args.save_dir "$out" \
       --trainer.enable_progress_bar false > "$out/fit.log" 2>&1; then
     rss=$(tail -n1 "$out/max_rss_kb" 2>/dev/null || echo null)
-    echo "{\"wall_s\": $(( $(date +%s) - start )), \"max_rss_kb\": ${rss:-null}, \"extra\": \"${EXTRA:-}\", \"machine\": \"$(uname -m), $(nproc) cores, OMP_NUM_THREADS=${OMP_NUM_THREADS:-unset}\"}" > "$out/done.json"
+    echo "{\"wall_s\": $(( $(date +%s) - start )), \"max_rss_kb\": ${rss:-null}, \"extra\": \"${EXTRA:-}\", \"machine\": \"$(uname -m), $(nproc --all) cores, OMP_NUM_THREADS=${OMP_NUM_THREADS:-unset}\"}" > "$out/done.json"
     echo "done $spec in $(( $(date +%s) - start )) s"
   else
     echo "FAILED $spec (see $out/fit.log)" >&2
