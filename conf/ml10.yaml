@@ -24,7 +24,7 @@ model:
   weight_decay: 1.0e-4
   warmup_steps: 100          # paper 10k over 5000 iterations; see conf/README.md
   eval_episodes: 50
-  eval_max_envs: 50          # environments alive at once: 250 Meta-World envs would hold ~5 GB
+  eval_max_envs: 25          # environments alive at once: a Meta-World env holds ~23 MB, 250 ~5.9 GB
 trainer:
   max_steps: 1000
   check_val_every_n_epoch: 1 # zero-shot evaluation every 500 steps (the learning curve); the last one is the result

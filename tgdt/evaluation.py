@@ -10,6 +10,7 @@ batched policy call per step.
 
 from __future__ import annotations
 
+import gc
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,7 +58,7 @@ def evaluate(
     """Roll out ``episodes`` episodes of every task at once; per-task and mean returns (and success).
 
     ``max_envs`` bounds the environments alive at once: the episodes then run in waves of at most
-    that many (a Meta-World environment holds ~20 MB, so 250 of them ~5 GB). Episode i of the
+    that many (a Meta-World environment holds ~23 MB, so 250 of them ~5.9 GB). Episode i of the
     whole evaluation resets with ``seed + i`` whatever the waves, so the result does not depend on them.
     """
     if episodes < 1:
@@ -106,6 +107,8 @@ def _rollout(make_policy, suite: TaskSuite, slots, seed: int, progress: bool):
             alive &= ~(terminated | truncated)  # a finished env restarts (SAME_STEP); its new episode is not counted
             bar()
     envs.close()
+    del envs, policy
+    gc.collect()  # free this wave's simulators before the next wave builds its own
     return returns, lengths, success
 
 

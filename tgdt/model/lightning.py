@@ -112,7 +112,7 @@ class TGDTModule(L.LightningModule):
             eval_episodes: zero-shot episodes per test task in validation and test (paper: 50).
             eval_seed: seed of the evaluation environments' resets (episode i resets with seed + i).
             eval_max_envs: environments alive at once in an evaluation (None: every episode at once;
-                conf/ml10.yaml and conf/ml45.yaml set 50: a Meta-World environment holds ~20 MB).
+                conf/ml10.yaml and conf/ml45.yaml set 25: a Meta-World environment holds ~23 MB).
             eval_tasks: the test tasks to evaluate (None: all of the benchmark's test tasks).
         """
         check_options(locals())  # every bad value in one line, before anything is built
