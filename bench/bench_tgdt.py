@@ -155,7 +155,7 @@ def measure_unbatched(threads: int, episodes: int) -> dict:
         task = tasks[i % len(tasks)]
         policy = TGDTPolicy(module, task.description, task.target_return)
         env = suite.make_env(task.task)
-        obs, _ = env.reset(seed=i)
+        obs, _ = env.reset(seed=i if i >= 0 else 10_000)
         reward, done = None, False
         with torch.no_grad():
             while not done:

@@ -236,3 +236,18 @@ def test_fit_on_two_processes_fills_the_queues_from_both_and_writes_one_checkpoi
     assert set(json.loads(result.read_text())["tasks"]) == {"0", "1"}
     module = TGDTModule.from_checkpoint(ckpt)
     assert int(module.model.queue_ptr) == 32
+
+
+def test_zero_shot_in_bf16_runs_the_model_in_bf16_and_returns_about_the_same(trained, monkeypatch):
+    from tgdt.model.tgdt import TGDT
+
+    _, ckpt = trained
+    module = TGDTModule.from_checkpoint(ckpt)
+    fp32 = module.zero_shot(episodes=2)
+    seen = []
+    decode = TGDT.decode
+    monkeypatch.setattr(TGDT, "decode", lambda self, *a, **k: seen.append(out := decode(self, *a, **k)) or out)
+    module.hparams.eval_precision = "bf16"
+    bf16 = module.zero_shot(episodes=2)
+    assert seen and all(x.dtype == torch.bfloat16 for x in seen)
+    assert bf16["mean_return"] == pytest.approx(fp32["mean_return"], abs=1.0)

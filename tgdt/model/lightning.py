@@ -92,6 +92,7 @@ class TGDTModule(L.LightningModule):
         eval_episodes: int = 50,
         eval_seed: int = 0,
         eval_max_envs: int | None = None,
+        eval_precision: str = "32",
         eval_tasks: list[int] | None = None,
     ):
         """
@@ -113,6 +114,8 @@ class TGDTModule(L.LightningModule):
             eval_seed: seed of the evaluation environments' resets (episode i resets with seed + i).
             eval_max_envs: environments alive at once in an evaluation (None: every episode at once;
                 conf/ml10.yaml and conf/ml45.yaml set 25: a Meta-World environment holds ~23 MB).
+            eval_precision: "32" (the default) or "bf16": the zero-shot rollouts under bf16 autocast
+                (1.7x faster on this CPU's AMX; README's performance section has the measured returns).
             eval_tasks: the test tasks to evaluate (None: all of the benchmark's test tasks).
         """
         check_options(locals())  # every bad value in one line, before anything is built
@@ -198,10 +201,12 @@ class TGDTModule(L.LightningModule):
         train_stats = {int(t): TaskStats(**s) for t, s in context["train_stats"].items()}
         todo = zero_shot_tasks(suite, train_stats, tasks if tasks is not None else hp.eval_tasks)
         was_training = self.training
+        bf16 = torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=hp.get("eval_precision", "32") == "bf16")
         try:
-            return evaluate(lambda texts, targets: TGDTPolicy(self, texts, targets), suite, todo,
-                            hp.eval_episodes if episodes is None else episodes, hp.eval_seed if seed is None else seed,
-                            progress, hp.get("eval_max_envs"))
+            with bf16:
+                return evaluate(lambda texts, targets: TGDTPolicy(self, texts, targets), suite, todo,
+                                hp.eval_episodes if episodes is None else episodes,
+                                hp.eval_seed if seed is None else seed, progress, hp.get("eval_max_envs"))
         finally:
             self.train(was_training)
 
