@@ -52,8 +52,8 @@ class Attention(nn.Module):
         s = k.shape[2]
         allowed = None if key_mask is None else key_mask[:, None, None, :]  # (B, 1, 1, S), broadcast over queries
         if causal:
-            rows = torch.arange(s, device=x.device)[query_positions if query_positions is not None else slice(0, t)]
             keys = torch.arange(s, device=x.device)
+            rows = keys[query_positions if query_positions is not None else slice(0, t)]
             past = keys[None, :] <= rows[:, None]  # (T, S)
             allowed = past if allowed is None else (allowed & past) | (keys[None, :] == rows[:, None])
         y = F.scaled_dot_product_attention(q, k, v, attn_mask=allowed, dropout_p=self.dropout if self.training else 0.0)
@@ -89,7 +89,7 @@ class Block(nn.Module):
         self,
         x: torch.Tensor,  # (B, T, W)
         mask: torch.Tensor | None = None,  # (B, T) True for real tokens
-        text: torch.Tensor | tuple[torch.Tensor, torch.Tensor] | None = None,  # (B, L, W), or its keys_values
+        text: tuple[torch.Tensor, torch.Tensor] | None = None,  # the text's keys_values, (B, H, L, W/H) each
         text_mask: torch.Tensor | None = None,  # (B, L)
         causal: bool = False,
         keep: slice | None = None,  # the positions whose outputs are wanted (default: all)
@@ -105,11 +105,7 @@ class Block(nn.Module):
         else:
             x = x[:, keep] + self.drop(self.self_attn(h[:, keep], context=h, key_mask=mask, causal=causal, query_positions=keep))
         if self.cross is not None and text is not None:  # no text (the text-off control): no cross-attention at all
-            h = self.norm2(x)
-            if isinstance(text, torch.Tensor):
-                x = x + self.drop(self.cross(h, context=text, key_mask=text_mask))
-            else:
-                x = x + self.drop(self.cross(h, kv=text, key_mask=text_mask))
+            x = x + self.drop(self.cross(self.norm2(x), kv=text, key_mask=text_mask))
         return x + self.ffn(self.norm3(x))
 
 
