@@ -15,8 +15,11 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 
-def write_synthetic_data(root, benchmark: str, episodes: int = 3, length: int = 12, constant_from: int | None = None):
+def write_synthetic_data(root, benchmark: str, episodes: int = 3, length: int = 12, constant_from: int | None = None,
+                         test_tasks: bool = False):
     """Expert data of ``episodes`` short random episodes per training task, with real descriptions.
+
+    ``test_tasks``: the test tasks get data too (what few-shot adaptation reads).
 
     Rewards are offset by task and episode so returns differ; observation dimensions from
     ``constant_from`` on are 0 throughout (Meta-World's unused object slots).
@@ -28,7 +31,7 @@ def write_synthetic_data(root, benchmark: str, episodes: int = 3, length: int = 
     suite = load_suite(benchmark)
     obs_dim, act_dim = FAMILY_DIMS[suite.family]
     rng = np.random.default_rng(0)
-    for task in suite.train_tasks:
+    for task in dict.fromkeys(suite.train_tasks + (suite.test_tasks if test_tasks else ())):
         data = []
         for e in range(episodes):
             observations = rng.normal(size=(length + 1, obs_dim)).astype(np.float32)
@@ -62,3 +65,9 @@ def tiny_data(tmp_path_factory):
 def tiny_ml10(tmp_path_factory):
     """ML10 expert data: 2 episodes of 12 steps of each of the 10 training tasks (39-d, 4-d)."""
     return write_synthetic_data(tmp_path_factory.mktemp("ml10"), "ml10", episodes=2, constant_from=20)
+
+
+@pytest.fixture(scope="session")
+def tiny_vel(tmp_path_factory):
+    """Cheetah-vel expert data of every task, test tasks included (for few-shot adaptation): 3 x 12 steps each."""
+    return write_synthetic_data(tmp_path_factory.mktemp("vel"), "cheetah_vel", test_tasks=True)

@@ -5,6 +5,8 @@
     tgdt tasks --benchmark ml10 --from-data expert   # ... or from the training tasks' datasets on disk
     tgdt fit --config conf/cheetah_vel.yaml     # train TG-DT (Lightning's CLI: fit, validate, test)
     tgdt test --ckpt_path last.ckpt             # zero-shot evaluation of a checkpoint on its own
+    tgdt adapt --ckpt_path last.ckpt --strategy share --k 2        # data sharing, then zero-shot
+    tgdt adapt --ckpt_path last.ckpt --strategy few-shot --episodes 5   # few-shot fine-tuning
 
 Each subcommand imports what it needs when it runs, so ``tgdt --help`` stays fast.
 """
@@ -77,9 +79,33 @@ def _build_parser() -> argparse.ArgumentParser:
     test.add_argument("--episodes", type=int, default=None, help="episodes per test task (default: the model's eval_episodes, 50)")
     test.add_argument("--tasks", type=int, nargs="+", default=None, help="test tasks to evaluate (default: all)")
     test.add_argument("--seed", type=int, default=0, help="episode i of the evaluation resets with seed + i")
+    test.add_argument("--target", default=None, choices=("expert_mean", "data_mean", "data_q75", "data_q90", "data_max"),
+                      help="the return an episode asks for (default: the model's zero_shot_target)")
     test.add_argument("--output", default=None, help="JSON file for the results (default: beside the checkpoint)")
     test.add_argument("--device", default="cpu", help="torch device to run the model on")
     test.set_defaults(run=_run_test)
+
+    adapt = commands.add_parser(
+        "adapt", help="adapt a checkpoint to each test task (data sharing or few-shot), then evaluate each copy"
+    )
+    adapt.add_argument("--ckpt_path", required=True, help="a TG-DT checkpoint (tgdt fit writes last.ckpt)")
+    adapt.add_argument("--strategy", required=True, choices=("share", "few-shot"),
+                       help="share: the k training trajectories with the nearest descriptions (no test-task data); "
+                       "few-shot: --episodes trajectories of the test task")
+    adapt.add_argument("--k", type=int, default=2, help="share: training trajectories to fine-tune on (0: plain zero-shot)")
+    adapt.add_argument("--episodes", type=int, default=5, help="few-shot: test-task trajectories to fine-tune on")
+    adapt.add_argument("--steps", type=int, default=200, help="fine-tuning optimiser steps per test task")
+    adapt.add_argument("--lr", type=float, default=1e-4, help="fine-tuning AdamW learning rate (constant)")
+    adapt.add_argument("--batch-size", type=int, default=16, help="segments per fine-tuning step")
+    adapt.add_argument("--seed", type=int, default=0, help="seed of the fine-tuning (segments, dropout)")
+    adapt.add_argument("--quality", default=None, help="data the episodes come from (default: what the model trained on)")
+    adapt.add_argument("--tasks", type=int, nargs="+", default=None, help="test tasks to adapt to (default: all)")
+    adapt.add_argument("--eval-episodes", type=int, default=None, help="evaluation episodes per task (default: the model's, 50)")
+    adapt.add_argument("--eval-seed", type=int, default=0, help="as tgdt test --seed: the same initial states as zero-shot")
+    adapt.add_argument("--data-root", default=None, help="dataset root (default $TGDT_DATA or ~/.cache/tgdt/datasets)")
+    adapt.add_argument("--output", default=None, help="JSON file for the results (default: beside the checkpoint)")
+    adapt.add_argument("--device", default="cpu", help="torch device to run the model on")
+    adapt.set_defaults(run=_run_adapt)
 
     behaviour = commands.add_parser("behaviour", help="train the behaviour policies that collect the offline data")
     behaviour_commands = behaviour.add_subparsers(dest="behaviour_command", metavar="ACTION", required=True)
@@ -164,12 +190,49 @@ def _run_test(args: argparse.Namespace) -> int:
         raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
     check_folder(output.parent, f"the folder of --output {output}")
     module = TGDTModule.from_checkpoint(ckpt, device=args.device)
-    result = module.zero_shot(tasks=args.tasks, episodes=args.episodes, seed=args.seed, progress=True)
+    result = module.zero_shot(tasks=args.tasks, episodes=args.episodes, seed=args.seed, progress=True, target=args.target)
     result["checkpoint"] = str(ckpt)
     print(format_result(result))
     out = write_result(result, output)
     print(f"written to {out}")
     return 0
+
+
+def _run_adapt(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from tgdt.adaptation import adapt
+    from tgdt.evaluation import format_result, write_result
+    from tgdt.model.checks import check_evaluation_options
+    from tgdt.utils.io import check_folder
+
+    ckpt = Path(args.ckpt_path)
+    check_evaluation_options(args.tasks, args.eval_episodes, args.eval_seed)
+    for name in ("k", "episodes", "steps", "batch_size"):
+        value = getattr(args, name)
+        if value < (0 if name == "k" else 1):
+            raise ValueError(f"--{name.replace('_', '-')} must be {'>= 0' if name == 'k' else 'positive'}, got {value}")
+    if not 0 < args.lr < 1:
+        raise ValueError(f"--lr must be in (0, 1), got {args.lr}")
+    what = f"k{args.k}" if args.strategy == "share" else f"episodes{args.episodes}"
+    output = Path(args.output) if args.output else ckpt.with_name(f"{ckpt.stem}.adapt_{args.strategy}_{what}.json")
+    if output.is_dir():
+        raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
+    check_folder(output.parent, f"the folder of --output {output}")
+    module = _load_model(args.ckpt_path, args.device)
+    result = adapt(module, args.strategy, args.tasks, k=args.k, episodes=args.episodes, steps=args.steps, lr=args.lr,
+                   batch_size=args.batch_size, seed=args.seed, eval_episodes=args.eval_episodes,
+                   eval_seed=args.eval_seed, quality=args.quality, data_root=args.data_root)
+    result["checkpoint"] = str(ckpt)
+    print(f"adapted ({args.strategy}, {what}, {args.steps} steps at lr {args.lr}) then " + format_result(result))
+    print(f"written to {write_result(result, output)}")
+    return 0
+
+
+def _load_model(path: str, device: str):
+    from tgdt.model.lightning import TGDTModule
+
+    return TGDTModule.from_checkpoint(path, device=device)
 
 
 def _add_dataclass_arguments(parser: argparse.ArgumentParser, module: str, name: str) -> None:

@@ -33,16 +33,40 @@ class BatchedPolicy(Protocol):
     def act(self, observations: np.ndarray, rewards: np.ndarray | None = None) -> np.ndarray: ...
 
 
-def zero_shot_tasks(suite: TaskSuite, train_stats: Mapping[int, TaskStats], tasks: Sequence[int] | None = None) -> list[ZeroShotTask]:
-    """The test tasks (or ``tasks``, which must be test tasks) with their training-inferred descriptions."""
+def zero_shot_tasks(
+    suite: TaskSuite,
+    train_stats: Mapping[int, TaskStats],
+    tasks: Sequence[int] | None = None,
+    target_returns: Mapping[int, float] | None = None,
+) -> list[ZeroShotTask]:
+    """The test tasks (or ``tasks``, which must be test tasks) with their training-inferred descriptions.
+
+    ``target_returns`` gives, per *training* task, the return an episode should ask for; the test
+    task's target is inferred from them as its other statistics are (``infer_task_stats``), and is
+    both the description's "this trajectory's return" and the initial return-to-go. None: each
+    training task's expected (expert mean) return, the one the description quotes as expected.
+    """
+    import dataclasses
+
+    from tgdt.tasks import infer_task_stats
+    from tgdt.tasks.descriptions import check_training_only
+
     tasks = list(suite.test_tasks if tasks is None else tasks)
     for t in tasks:
         if t not in suite.test_tasks:
             raise ValueError(f"task {t} is not a test task of {suite.name}; test tasks: {list(suite.test_tasks)}")
+    if target_returns is not None:
+        check_training_only(suite, target_returns)
+        missing = sorted(set(train_stats) - set(target_returns))
+        if missing:
+            raise ValueError(f"no target return for training task(s) {missing} of {suite.name}")
     out = []
     for t in tasks:
         d = describe_test_task(suite, t, train_stats)
-        out.append(ZeroShotTask(t, d.text, d.expected_return))
+        if target_returns is not None:
+            targets = {u: TaskStats(train_stats[u].episode_length, float(target_returns[u])) for u in train_stats}
+            d = dataclasses.replace(d, trajectory_return=infer_task_stats(suite, t, targets).expected_return)
+        out.append(ZeroShotTask(t, d.text, d.trajectory_return))
     return out
 
 

@@ -221,6 +221,7 @@ class OfflineDataModule(L.LightningDataModule):
         self.state_std: np.ndarray | None = None
         self.train_episodes: dict[int, list[Episode]] = {}
         self.train_stats: dict[int, dict] | None = None
+        self.data_returns: dict[int, dict] | None = None
 
     # ---- data -----------------------------------------------------------------------------
     @property
@@ -255,6 +256,8 @@ class OfflineDataModule(L.LightningDataModule):
             self.state_mean, self.state_std = state_statistics(observations)
         if self.train_stats is None:
             self.train_stats = self._training_task_stats()
+        if self.data_returns is None:
+            self.data_returns = {t: return_statistics([e.episode_return for e in eps]) for t, eps in self.train_episodes.items()}
         if self.suite.goal_words != "paper":
             self._redescribe()
 
@@ -292,9 +295,12 @@ class OfflineDataModule(L.LightningDataModule):
             "state_std": [float(x) for x in self.state_std],
             "rtg_scale": self.rtg_scale,
             "train_stats": {int(t): dict(s) for t, s in self.train_stats.items()},
+            # each training task's returns in the data trained on: what model.zero_shot_target may ask for
+            "data_returns": {int(t): dict(s) for t, s in (self.data_returns or {}).items()} or None,
             # held-out training tasks that stand in for the test tasks (None: the real test tasks)
             "val_tasks": list(self.suite.test_tasks) if self.hparams.val_tasks is not None else None,
             "goal_words": self.suite.goal_words,
+            "quality": self.hparams.quality,  # the data it trained on (adaptation reads the same by default)
             "statistics_from": f"{self.benchmark} training tasks' {self.hparams.quality} data (states) and expert "
                                f"data (task statistics); tasks {list(self.suite.train_tasks)}",
         }
@@ -363,6 +369,8 @@ class OfflineDataModule(L.LightningDataModule):
             self.state_std = np.asarray(state["state_std"], dtype=np.float32)
             self.rtg_scale = state["rtg_scale"]
             self.train_stats = {int(t): dict(v) for t, v in state["train_stats"].items()}
+            if state.get("data_returns"):
+                self.data_returns = {int(t): dict(v) for t, v in state["data_returns"].items()}
 
 
 class CheetahDirDataModule(OfflineDataModule):
@@ -386,6 +394,13 @@ class ML45DataModule(OfflineDataModule):
 
 
 DATAMODULES = {m.benchmark: m for m in (CheetahDirDataModule, CheetahVelDataModule, AntDirDataModule, ML10DataModule, ML45DataModule)}
+
+
+def return_statistics(returns) -> dict[str, float]:
+    """A task's episode returns summarised: mean, 75th and 90th percentiles, max (``zero_shot_target``'s choices)."""
+    r = np.asarray(returns, dtype=np.float64)
+    return {"mean": float(r.mean()), "q75": float(np.quantile(r, 0.75)), "q90": float(np.quantile(r, 0.9)),
+            "max": float(r.max())}
 
 
 def _check_data_options(options: dict) -> None:

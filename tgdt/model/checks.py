@@ -11,6 +11,10 @@ import torch
 from tgdt.model.text_encoder import DEFAULT_TEXT_ENCODER
 
 
+# the return a zero-shot episode asks for: see TGDTModule's zero_shot_target
+ZERO_SHOT_TARGETS = ("expert_mean", "data_mean", "data_q75", "data_q90", "data_max")
+
+
 def check_options(options: dict) -> None:
     """Refuse a bad :class:`TGDTModule` option in one line that names its value and what is allowed."""
     import math
@@ -50,6 +54,8 @@ def check_options(options: dict) -> None:
         fail("eval_max_envs", "null (every episode at once) or a positive integer")
     if options["eval_precision"] not in ("32", "bf16"):
         fail("eval_precision", "'32' or 'bf16'")
+    if options["zero_shot_target"] not in ZERO_SHOT_TARGETS:
+        fail("zero_shot_target", "one of " + ", ".join(repr(t) for t in ZERO_SHOT_TARGETS))
     for name in ("tbc", "tbm", "text"):
         if not isinstance(options[name], bool):
             fail(name, "true or false")

@@ -94,6 +94,7 @@ class TGDTModule(L.LightningModule):
         eval_max_envs: int | None = None,
         eval_precision: str = "32",
         eval_tasks: list[int] | None = None,
+        zero_shot_target: str = "expert_mean",
     ):
         """
         Args:
@@ -117,6 +118,12 @@ class TGDTModule(L.LightningModule):
             eval_precision: "32" (the default) or "bf16": the zero-shot rollouts under bf16 autocast
                 (1.7x faster on this CPU's AMX; README's performance section has the measured returns).
             eval_tasks: the test tasks to evaluate (None: all of the benchmark's test tasks).
+            zero_shot_target: the return a zero-shot episode asks for (in its description and as
+                its initial return-to-go), inferred for the test task from the nearest training
+                tasks: "expert_mean" (their expert data's mean, which descriptions quote as the
+                expected return; the paper's reading) or a statistic of the data trained on,
+                "data_mean", "data_q75", "data_q90", "data_max". Chosen per benchmark on val_tasks
+                (conf/README.md).
         """
         check_options(locals())  # every bad value in one line, before anything is built
         super().__init__()
@@ -130,29 +137,33 @@ class TGDTModule(L.LightningModule):
         # set from the data module at setup, or from a checkpoint; see tgdt.data.datamodule
         self.evaluation_context: dict | None = None
         self.use_tbc, self.use_tbm = tbc and text, tbm and text
+        # set by tgdt.adaptation's callbacks on an adapted copy: {"lr": ..., "warmup_steps": ...}; the
+        # optimiser then takes that rate (constant after its warm-up) and the loss is the DT loss alone
+        self.finetuning: dict | None = None
         names = ["loss", "loss_tbc", "loss_tbm", "loss_dt", "recall_at_1", "tbm_accuracy", "tbm_loss_prior"]
         names += [f"tbm_accuracy_{t}" for t in TBM_PAIR_TYPES] + [f"tbm_rank_{t}" for t in TBM_PAIR_TYPES[1:]]
         self.train_metrics = torch.nn.ModuleDict({k: MeanMetric() for k in names})
 
     def model_step(self, batch: dict) -> dict[str, torch.Tensor]:
         hp = self.hparams
+        tbc, tbm = (self.use_tbc, self.use_tbm) if self.finetuning is None else (False, False)
         anchors = None
         if hp.text:
             groups = [batch["description"]]
-            if self.use_tbm:  # only TBM's anchors need their same-task negative through the text layers
+            if tbm:  # only TBM's anchors need their same-task negative through the text layers
                 anchors = self.model.tbm_anchor_indices(len(batch["description"]), self.device)
                 groups.append([batch["same_task_negative"][i] for i in anchors.tolist()])
             text_states, text_mask, indices = self.text_encoder.unique(*groups)
         else:  # the text-off control never looks at the text
             text_states = text_mask = None
             indices = [None]
-        out = self.model(batch, text_states, text_mask, indices[0], indices[1] if self.use_tbm else None, anchors,
-                         use_tbc=self.use_tbc, use_tbm=self.use_tbm, use_text=hp.text)
+        out = self.model(batch, text_states, text_mask, indices[0], indices[1] if tbm else None, anchors,
+                         use_tbc=tbc, use_tbm=tbm, use_text=hp.text)
         out["loss"] = hp.weight_dt * out["loss_dt"]
-        if self.use_tbc:
+        if tbc:
             out["loss"] = out["loss"] + hp.weight_tbc * out["loss_tbc"]
             out["recall_at_1"] = out.pop("recall_t2b")
-        if self.use_tbm:
+        if tbm:
             out["loss"] = out["loss"] + hp.weight_tbm * out["loss_tbm"]
         return out
 
@@ -168,7 +179,8 @@ class TGDTModule(L.LightningModule):
     # ---- zero-shot evaluation (validation and test loops) -------------------------------------
     def setup(self, stage: str) -> None:
         datamodule = getattr(self.trainer, "datamodule", None) if self._trainer is not None else None
-        if datamodule is not None and hasattr(datamodule, "evaluation_context"):
+        # an adapted copy keeps the context it was pretrained with (tgdt.adaptation)
+        if datamodule is not None and hasattr(datamodule, "evaluation_context") and self.finetuning is None:
             context = datamodule.evaluation_context()
             if context is not None:
                 self.evaluation_context = context
@@ -185,30 +197,63 @@ class TGDTModule(L.LightningModule):
             # once, in batches, not a few per step; kept on disk for the next run
             self.text_encoder.precompute(datamodule.descriptions(), cache_dir=text_cache_dir())
 
-    def zero_shot(self, tasks=None, episodes=None, seed=None, progress=False) -> dict:
-        """Evaluate on the test tasks from their descriptions alone; see :mod:`tgdt.evaluation`."""
-        from tgdt.evaluation import evaluate, zero_shot_tasks
-        from tgdt.policy import TGDTPolicy
-        from tgdt.tasks import TaskStats, load_suite
+    def evaluation_suite(self):
+        """The benchmark this model is evaluated on: its test tasks, or its val_tasks for a tuning checkpoint."""
+        from tgdt.tasks import load_suite
 
-        check_evaluation_options(tasks, episodes, seed)
         if self.evaluation_context is None:
             raise ValueError("no evaluation context: fit with a tgdt data module or load a tgdt checkpoint")
-        hp, context = self.hparams, self.evaluation_context
+        context = self.evaluation_context
         suite = load_suite(context["benchmark"]).with_goal_words(context.get("goal_words", "paper"))
         if context.get("val_tasks"):  # trained with training tasks held out: those are what it is evaluated on
             suite = suite.validation_split(context["val_tasks"])
+        return suite
+
+    def check_test_task(self, task) -> None:
+        suite = self.evaluation_suite()
+        if isinstance(task, bool) or not isinstance(task, int) or task not in suite.test_tasks:
+            raise ValueError(f"task {task!r} is not a test task of {suite.name}; test tasks: {list(suite.test_tasks)}")
+
+    def zero_shot_tasks(self, tasks=None, target: str | None = None) -> list:
+        """The test tasks (default: ``eval_tasks``, else all) with the descriptions and targets they are evaluated with.
+
+        ``target`` overrides ``zero_shot_target`` (the same choices).
+        """
+        from tgdt.evaluation import zero_shot_tasks
+        from tgdt.model.checks import ZERO_SHOT_TARGETS
+        from tgdt.tasks import TaskStats
+
+        target = self.hparams.get("zero_shot_target", "expert_mean") if target is None else target
+        if target not in ZERO_SHOT_TARGETS:
+            raise ValueError(f"zero-shot target must be one of {', '.join(ZERO_SHOT_TARGETS)}, got {target!r}")
+        suite, context = self.evaluation_suite(), self.evaluation_context
         train_stats = {int(t): TaskStats(**s) for t, s in context["train_stats"].items()}
-        todo = zero_shot_tasks(suite, train_stats, tasks if tasks is not None else hp.eval_tasks)
+        targets = None
+        if target != "expert_mean":
+            if not context.get("data_returns"):
+                raise ValueError(f"zero-shot target {target!r} needs the training data's returns, which this "
+                                 "checkpoint's evaluation context lacks (it predates them); use 'expert_mean'")
+            targets = {int(t): s[target.removeprefix("data_")] for t, s in context["data_returns"].items()}
+        return zero_shot_tasks(suite, train_stats, tasks if tasks is not None else self.hparams.eval_tasks, targets)
+
+    def zero_shot(self, tasks=None, episodes=None, seed=None, progress=False, target: str | None = None) -> dict:
+        """Evaluate on the test tasks from their descriptions alone; see :mod:`tgdt.evaluation`."""
+        from tgdt.evaluation import evaluate
+        from tgdt.policy import TGDTPolicy
+
+        check_evaluation_options(tasks, episodes, seed)
+        hp, suite, todo = self.hparams, self.evaluation_suite(), self.zero_shot_tasks(tasks, target)
         was_training = self.training
         bf16 = torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=hp.get("eval_precision", "32") == "bf16")
         try:
             with bf16:
-                return evaluate(lambda texts, targets: TGDTPolicy(self, texts, targets), suite, todo,
-                                hp.eval_episodes if episodes is None else episodes,
-                                hp.eval_seed if seed is None else seed, progress, hp.get("eval_max_envs"))
+                result = evaluate(lambda texts, targets: TGDTPolicy(self, texts, targets), suite, todo,
+                                  hp.eval_episodes if episodes is None else episodes,
+                                  hp.eval_seed if seed is None else seed, progress, hp.get("eval_max_envs"))
         finally:
             self.train(was_training)
+        result["zero_shot_target"] = target or hp.get("zero_shot_target", "expert_mean")
+        return result
 
     def validation_step(self, batch, batch_idx: int) -> None:
         self._evaluation_step("val", batch)
@@ -282,17 +327,22 @@ class TGDTModule(L.LightningModule):
         """
         hp = self.hparams
         decay, no_decay = decay_groups(self)
+        if not decay and not no_decay:
+            raise ValueError("every parameter is frozen: nothing to train")
+        lr, warmup, kind = hp.lr, hp.warmup_steps, hp.lr_schedule
+        if self.finetuning is not None:  # an adapted copy: tgdt.adaptation sets its own rate
+            lr, warmup, kind = self.finetuning["lr"], self.finetuning["warmup_steps"], "constant"
         optimizer = torch.optim.AdamW(
-            [{"params": decay, "weight_decay": hp.weight_decay}, {"params": no_decay, "weight_decay": 0.0}], lr=hp.lr
+            [{"params": decay, "weight_decay": hp.weight_decay}, {"params": no_decay, "weight_decay": 0.0}], lr=lr
         )
         total = None
-        if hp.lr_schedule == "cosine":
+        if kind == "cosine":
             total = int(self.trainer.estimated_stepping_batches)
-            if total == float("inf") or total <= hp.warmup_steps:
+            if total == float("inf") or total <= warmup:
                 raise ValueError(f"lr_schedule 'cosine' needs trainer.max_steps above warmup_steps ({hp.warmup_steps}), "
                                  f"got {self.trainer.max_steps}")
         schedule = torch.optim.lr_scheduler.LambdaLR(
-            optimizer, lambda step: lr_factor(step, hp.warmup_steps, hp.lr_schedule, total, hp.min_lr_ratio)
+            optimizer, lambda step: lr_factor(step, warmup, kind, total, hp.min_lr_ratio)
         )
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 

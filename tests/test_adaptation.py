@@ -1,0 +1,177 @@
+"""Adaptation (tgdt.adaptation): data sharing and few-shot fine-tuning of the decoder, per test task."""
+
+import json
+from pathlib import Path
+
+import lightning as L
+import pytest
+import torch
+
+from tgdt.adaptation import DECODER, DataSharing, FewShotFinetune, adapt, nearest_trajectories, text_features
+from tgdt.cli import main
+from tgdt.data.datamodule import CheetahVelDataModule
+from tgdt.model.lightning import TGDTModule
+
+REPO = Path(__file__).resolve().parents[1]
+TINY = [
+    "--data.init_args.collect_missing", "false", "--data.init_args.batch_size", "4",
+    "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
+    "--model.width", "16", "--model.layers", "1", "--model.tbm_anchors", "2", "--model.warmup_steps", "2",
+    "--model.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "100",
+    "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false",
+]
+
+
+@pytest.fixture(scope="module")
+def pretrained(tmp_path_factory, tiny_vel):
+    out = tmp_path_factory.mktemp("vel_fit")
+    code = main(["fit", "--config", str(REPO / "conf" / "cheetah_vel.yaml"), "--data.init_args.quality", "expert",
+                 "--data.init_args.data_root", str(tiny_vel), "--trainer.default_root_dir", str(out),
+                 "--trainer.logger.init_args.save_dir", str(out), *TINY])
+    assert code == 0
+    [ckpt] = out.glob("**/checkpoints/last.ckpt")
+    return ckpt
+
+
+def _data(root, **kw):
+    return CheetahVelDataModule(quality="expert", context_length=5, batch_size=4, steps_per_epoch=50,
+                                data_root=str(root), collect_missing=False, **kw)
+
+
+def _finetune(module, callback, root, max_steps=1000):
+    trainer = L.Trainer(max_steps=max_steps, limit_val_batches=0, logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False, callbacks=[callback])
+    trainer.fit(module, datamodule=(data := _data(root)))
+    return trainer, data
+
+
+def _snapshot(module):
+    return {k: v.detach().clone() for k, v in module.state_dict().items()}
+
+
+def _decoder_keys(module):
+    ids = {id(p) for name in DECODER for p in getattr(module.model, name).parameters()}
+    return {f"model.{n}" for n, p in module.model.named_parameters(remove_duplicate=False) if id(p) in ids}
+
+
+def test_few_shot_trains_the_decoder_alone_for_the_given_steps(pretrained, tiny_vel):
+    module = TGDTModule.from_checkpoint(pretrained)
+    before = _snapshot(module)
+    callback = FewShotFinetune(task=2, episodes=2, steps=3, lr=1e-2)
+    trainer, data = _finetune(module, callback, tiny_vel)
+    assert trainer.global_step == 3  # the callback's steps, not the trainer's max_steps
+    assert list(data.train_episodes) == [2] and len(data.train_episodes[2]) == 2  # the test task's own data
+    assert len(callback.chosen) == 2
+    after = _snapshot(module)
+    changed = {k for k in before if not torch.equal(before[k], after[k])}
+    decoder = _decoder_keys(module)
+    assert changed and changed <= decoder  # buffers (queues), encoders, TBM head, momentum copies: untouched
+    assert any("ffn" in k for k in changed) and any("decoder_blocks.0.self_attn" in k for k in changed)
+    assert "train/loss_tbc" not in trainer.callback_metrics and "train/loss_tbm" not in trainer.callback_metrics
+    # the copy keeps the statistics it was pretrained with, not ones of the few episodes
+    assert module.evaluation_context["state_mean"] == TGDTModule.from_checkpoint(pretrained).evaluation_context["state_mean"]
+
+
+def test_data_sharing_trains_on_the_nearest_training_trajectories_described_as_the_test_task(pretrained, tiny_vel, monkeypatch):
+    module = TGDTModule.from_checkpoint(pretrained)
+    test_tasks = set(module.evaluation_suite().test_tasks)
+    original = CheetahVelDataModule._load
+
+    def no_test_data(self, task, quality):  # data sharing is zero-shot: no test-task data is read
+        assert task not in test_tasks, f"read test task {task}'s data"
+        return original(self, task, quality)
+
+    monkeypatch.setattr(CheetahVelDataModule, "_load", no_test_data)
+    reference = _data(tiny_vel)
+    reference.setup("fit")
+    query = module.zero_shot_tasks([26])[0].description
+    keys = [(t, i) for t in sorted(reference.train_episodes) for i in range(len(reference.train_episodes[t]))]
+    texts = [reference.train_episodes[t][i].meta["description"] for t, i in keys]
+    sims = (text_features(module, texts) @ text_features(module, [query])[0]).tolist()
+    best = sorted(zip(sims, keys), key=lambda x: -x[0])[:3]
+
+    callback = DataSharing(task=26, k=3, steps=2, lr=1e-3)
+    _, data = _finetune(module, callback, tiny_vel)
+    assert [(c["task"], c["index"]) for c in callback.chosen] == [key for _, key in best]
+    shared = data.train_episodes[26]
+    assert len(shared) == 3 and list(data.train_episodes) == [26]
+    for episode, (_, (task, index)) in zip(shared, best):
+        own = reference.train_episodes[task][index]
+        assert episode.meta["description"] != own.meta["description"]
+        # the test task's description, quoting that trajectory's own return
+        assert episode.meta["description"].split(" Its corresponding")[0] == query.split(" Its corresponding")[0]
+        assert f"{own.episode_return:.1f}" in episode.meta["description"]
+
+
+def test_nearest_trajectories_ranks_by_similarity_and_refuses_k_0(pretrained, tiny_vel):
+    module = TGDTModule.from_checkpoint(pretrained)
+    data = _data(tiny_vel)
+    data.setup("fit")
+    some = sorted(data.train_episodes)[3]
+    query = data.train_episodes[some][1].meta["description"]
+    [(task, index, sim)] = nearest_trajectories(module, query, data.train_episodes, 1)
+    assert (task, index) == (some, 1) and sim == pytest.approx(1.0, abs=1e-5)  # a description is nearest itself
+    with pytest.raises(ValueError, match="k must be a positive"):
+        nearest_trajectories(module, query, data.train_episodes, 0)
+
+
+def test_adapt_never_changes_the_pretrained_model_and_k_0_is_zero_shot(pretrained, tiny_vel):
+    module = TGDTModule.from_checkpoint(pretrained)
+    before = _snapshot(module)
+    result = adapt(module, "few-shot", [2, 26], episodes=1, steps=2, lr=1e-2, eval_episodes=2, data_root=str(tiny_vel))
+    assert all(torch.equal(before[k], v) for k, v in _snapshot(module).items())
+    assert set(result["tasks"]) == {"2", "26"} and result["adaptation"]["strategy"] == "few-shot"
+    assert len(result["tasks"]["2"]["adaptation"]["data"]) == 1
+    zero = adapt(module, "share", [2, 26], k=0, eval_episodes=2)
+    assert zero["mean_return"] == module.zero_shot([2, 26], episodes=2)["mean_return"]
+
+
+def test_an_adapted_copy_meets_the_initial_states_of_the_zero_shot_evaluation(pretrained, tiny_vel):
+    """With a negligible learning rate the adapted returns are the zero-shot ones, task by task, episode by episode."""
+    module = TGDTModule.from_checkpoint(pretrained)
+    zero = module.zero_shot([2, 26], episodes=2)
+    result = adapt(module, "share", [2, 26], k=1, steps=1, lr=1e-12, eval_episodes=2, data_root=str(tiny_vel))
+    for task in ("2", "26"):
+        assert result["tasks"][task]["returns"] == pytest.approx(zero["tasks"][task]["returns"], abs=1e-2)
+
+
+def test_tgdt_adapt_command_writes_the_test_json_with_what_was_adapted(pretrained, tiny_vel, tmp_path, capsys):
+    out = tmp_path / "adapt.json"
+    code = main(["adapt", "--ckpt_path", str(pretrained), "--strategy", "share", "--k", "2", "--steps", "2",
+                 "--eval-episodes", "1", "--tasks", "2", "--data-root", str(tiny_vel), "--output", str(out)])
+    assert code == 0
+    result = json.loads(out.read_text())
+    assert result["adaptation"]["k"] == 2 and result["checkpoint"] == str(pretrained)
+    assert len(result["tasks"]["2"]["adaptation"]["data"]) == 2
+    assert "adapted (share, k2" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--strategy", "share", "--k", "-1"], "--k must be >= 0, got -1"),
+    (["--strategy", "few-shot", "--episodes", "0"], "--episodes must be positive, got 0"),
+    (["--strategy", "few-shot", "--lr", "2"], "--lr must be in (0, 1), got 2.0"),
+    (["--strategy", "share", "--tasks", "3"], "task 3 is not a test task of cheetah_vel"),
+])
+def test_tgdt_adapt_refuses_bad_input_in_one_line(pretrained, tiny_vel, tmp_path, capsys, args, message):
+    code = main(["adapt", "--ckpt_path", str(pretrained), "--steps", "1", "--eval-episodes", "1",
+                 "--data-root", str(tiny_vel), "--output", str(tmp_path / "x.json"), *args])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and message in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "x.json").exists()
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: FewShotFinetune(task=2, episodes=0), "episodes must be a positive"),
+    (lambda: DataSharing(task=2, k=0), "k = 0 is plain zero-shot"),
+    (lambda: DataSharing(task=2, steps=0), "steps must be an integer >= 1"),
+    (lambda: FewShotFinetune(task=2, lr=0), "lr must be a number in (0, 1)"),
+])
+def test_callbacks_refuse_bad_options(make, message):
+    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        make()
+
+
+def test_a_callback_refuses_a_task_that_is_not_a_test_task(pretrained, tiny_vel):
+    module = TGDTModule.from_checkpoint(pretrained)
+    with pytest.raises(ValueError, match="task 3 is not a test task of cheetah_vel"):
+        _finetune(module, FewShotFinetune(task=3, episodes=1, steps=1), tiny_vel)

@@ -1,0 +1,156 @@
+"""Fine-tuning callbacks: the decoder alone, the DT loss alone, on data chosen for one test task.
+
+    trainer = L.Trainer(max_steps=10_000, limit_val_batches=0, callbacks=[FewShotFinetune(task=2, episodes=5)])
+    trainer.fit(copy_of_pretrained, datamodule=CheetahVelDataModule(quality="medium"))
+
+Each callback, at setup: gives the data module the pretrained model's statistics (state
+normalisation, return-to-go scale, training-task statistics: the copy must see states as it was
+trained to), replaces its training episodes with the ones it chooses, freezes every parameter but
+the decoder's and switches the module to the DT loss at its own learning rate; training stops
+after ``steps`` optimiser steps. The module is changed in place: give it a copy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from lightning.pytorch.callbacks import BaseFinetuning
+
+# What "the decoder" is (the paper fine-tunes it with L_DT only): its blocks (its own causal
+# self-attention, and the cross-attention and feed-forward layers it shares with the text-behaviour
+# encoder and the unimodal encoders), its final norm and its action head. Frozen: the pretrained
+# text encoder, the text layers' own self-attention and input layer, the behaviour token
+# embeddings, the behaviour encoder's own self-attention, [CLS], TBC's projections and temperature,
+# TBM's head, and the momentum copies. The text layers run through the shared feed-forward layers,
+# so the description's keys and values are recomputed at every step.
+DECODER = ("decoder_blocks", "decoder_norm", "action_head")
+
+
+class DecoderFinetuning(BaseFinetuning):
+    """Fine-tune the decoder of a :class:`~tgdt.model.lightning.TGDTModule` on :meth:`episodes` for ``task``."""
+
+    strategy = "decoder"
+
+    def __init__(self, task: int, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0):
+        """
+        Args:
+            task: the test task adapted to (of the checkpoint's benchmark; its val_tasks for a
+                checkpoint trained with training tasks held out).
+            steps: optimiser steps of fine-tuning.
+            lr: AdamW's learning rate (constant after the warm-up); weight decay as the checkpoint's.
+            warmup_steps: linear warm-up steps.
+        """
+        super().__init__()
+        for name, value, low in (("steps", steps, 1), ("warmup_steps", warmup_steps, 0)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        if isinstance(lr, bool) or not isinstance(lr, (int, float)) or not 0 < lr < 1:
+            raise ValueError(f"lr must be a number in (0, 1), got {lr!r}")
+        self.task, self.steps, self.lr, self.warmup_steps = task, steps, float(lr), warmup_steps
+        self.chosen: list[dict] = []  # what the data was: filled at setup, reported by adapt()
+        self._start = 0
+
+    # ---- what to train on --------------------------------------------------------------------
+    def episodes(self, datamodule, pl_module) -> list:
+        raise NotImplementedError
+
+    def _test_description(self, pl_module):
+        return pl_module.zero_shot_tasks([self.task])[0]
+
+    # ---- Lightning hooks ---------------------------------------------------------------------
+    def setup(self, trainer, pl_module, stage: str) -> None:
+        if stage != "fit":
+            return
+        context = pl_module.evaluation_context
+        if context is None:
+            raise ValueError("adaptation needs a trained TG-DT (a checkpoint or a zoo model): this module has no evaluation context")
+        data = trainer.datamodule
+        if data is None or not hasattr(data, "few_shot_episodes"):
+            raise ValueError("adaptation needs a tgdt data module (tgdt.data.datamodule) of the checkpoint's benchmark")
+        if data.benchmark != context["benchmark"]:
+            raise ValueError(f"the data module is {data.benchmark!r} but the model was trained on {context['benchmark']!r}")
+        if list(data.suite.test_tasks) != list(context.get("val_tasks") or data.suite.test_tasks):
+            raise ValueError(f"the data module holds out tasks {list(data.suite.test_tasks)}, the model {context['val_tasks']}")
+        pl_module.check_test_task(self.task)
+        data.load_state_dict(context)  # the pretrained statistics, not ones recomputed from the chosen data
+        data.train_episodes = {self.task: self.episodes(data, pl_module)}
+        super().setup(trainer, pl_module, stage)  # -> freeze_before_training
+
+    def freeze_before_training(self, pl_module) -> None:
+        self.freeze(pl_module, train_bn=False)
+        self.make_trainable([getattr(pl_module.model, name) for name in DECODER])
+        pl_module.finetuning = {"strategy": self.strategy, "task": self.task, "steps": self.steps, "lr": self.lr,
+                                "warmup_steps": self.warmup_steps, "trained": list(DECODER)}
+
+    def finetune_function(self, pl_module, epoch: int, optimizer) -> None:
+        pass  # nothing is unfrozen later
+
+    def on_fit_start(self, trainer, pl_module) -> None:
+        super().on_fit_start(trainer, pl_module)
+        self._start = trainer.global_step
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
+        if trainer.global_step - self._start >= self.steps:
+            trainer.should_stop = True
+
+
+class FewShotFinetune(DecoderFinetuning):
+    """Few-shot fine-tuning (the paper's Table 2): ``episodes`` trajectories of the test task itself.
+
+    They come from :meth:`~tgdt.data.datamodule.OfflineDataModule.few_shot_episodes` (the data
+    module's quality unless ``quality`` is given), evenly spaced over the task's dataset, each
+    described as the test task at its own return with statistics inferred from training tasks.
+    """
+
+    strategy = "few-shot"
+
+    def __init__(self, task: int, episodes: int = 5, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0,
+                 quality: str | None = None):
+        super().__init__(task, steps, lr, warmup_steps)
+        if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+            raise ValueError(f"episodes must be a positive number of test-task trajectories, got {episodes!r}")
+        self.n_episodes, self.quality = episodes, quality
+
+    def episodes(self, datamodule, pl_module) -> list:
+        picked = datamodule.few_shot_episodes(self.task, self.n_episodes, self.quality)
+        self.chosen = [{"task": self.task, "return": round(e.episode_return, 3)} for e in picked]
+        return picked
+
+
+class DataSharing(DecoderFinetuning):
+    """Description-guided data sharing (the paper's section 4): no test-task data at all.
+
+    The ``k`` training trajectories whose descriptions are nearest the test task's description
+    (:func:`~tgdt.adaptation.retrieval.nearest_trajectories`), each described as the test task at
+    that trajectory's own return (the test description with its return slot filled as training
+    descriptions fill theirs), so the decoder learns from them *conditioned on the test description*.
+    """
+
+    strategy = "share"
+
+    def __init__(self, task: int, k: int = 2, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0):
+        super().__init__(task, steps, lr, warmup_steps)
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise ValueError(f"k must be a positive number of training trajectories, got {k!r} (k = 0 is plain zero-shot)")
+        self.k = k
+
+    def episodes(self, datamodule, pl_module) -> list:
+        from tgdt.adaptation.retrieval import nearest_trajectories
+        from tgdt.tasks import TaskStats, describe_trajectory, infer_task_stats
+
+        from tgdt.model.checks import text_cache_dir
+
+        query = self._test_description(pl_module).description
+        # the set training cached on disk (same data module, same texts): read, not re-encoded
+        pl_module.text_encoder.precompute(datamodule.descriptions(), cache_dir=text_cache_dir())
+        nearest = nearest_trajectories(pl_module, query, datamodule.train_episodes, self.k)
+        train_stats = {int(t): TaskStats(**s) for t, s in pl_module.evaluation_context["train_stats"].items()}
+        stats = infer_task_stats(datamodule.suite, self.task, train_stats)
+        shared, self.chosen = [], []
+        for task, index, similarity in nearest:
+            e = datamodule.train_episodes[task][index]
+            text = describe_trajectory(datamodule.suite, self.task, stats, e.episode_return).text
+            shared.append(dataclasses.replace(e, meta={**e.meta, "description": text, "shared_from_task": task}))
+            self.chosen.append({"task": task, "index": index, "similarity": round(similarity, 4),
+                                "return": round(e.episode_return, 3)})
+        return shared

@@ -1,0 +1,106 @@
+"""``adapt``: one adapted copy of a pretrained TG-DT per test task, each evaluated on its own task."""
+
+from __future__ import annotations
+
+import copy
+
+STRATEGIES = ("share", "few-shot")
+
+
+def adapt(
+    module,
+    strategy: str,
+    tasks: list[int] | None = None,
+    *,
+    k: int = 2,
+    episodes: int = 5,
+    steps: int = 200,
+    lr: float = 1e-4,
+    batch_size: int = 16,
+    seed: int = 0,
+    eval_episodes: int | None = None,
+    eval_seed: int | None = None,
+    quality: str | None = None,
+    data_root: str | None = None,
+    progress: bool = False,
+) -> dict:
+    """Adapt ``module`` (never changed) to each of ``tasks`` and evaluate; the JSON of ``tgdt test`` plus "adaptation".
+
+    Args:
+        strategy: "share" (description-guided data sharing, ``k`` training trajectories; k = 0 is
+            plain zero-shot) or "few-shot" (``episodes`` trajectories of the test task).
+        tasks: test tasks (default: the model's evaluation tasks).
+        steps, lr, batch_size: the fine-tuning: optimiser steps, AdamW rate, segments per step.
+        seed: seed of the fine-tuning (segments, dropout).
+        eval_episodes, eval_seed: the evaluation, as ``tgdt test``; episode i of task j (in the
+            order of ``tasks``) resets with ``eval_seed + j * eval_episodes + i``, exactly as in one
+            zero-shot evaluation of all tasks, so an adapted return and the zero-shot one meet the
+            same initial states.
+        quality: the data the few-shot episodes (or shared trajectories) come from (default: what
+            the model was trained on).
+    """
+    import lightning as L
+    import torch
+
+    from tgdt.adaptation.callbacks import DECODER, DataSharing, FewShotFinetune
+    from tgdt.data.datamodule import DATAMODULES
+    from tgdt.evaluation import summarise
+    from tgdt.model.checks import check_evaluation_options
+
+    if strategy not in STRATEGIES:
+        raise ValueError(f"strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
+    for name, value in (("k", k), ("batch_size", batch_size)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < (0 if name == "k" else 1):
+            raise ValueError(f"{name} must be an integer >= {0 if name == 'k' else 1}, got {value!r}")
+    check_evaluation_options(tasks, eval_episodes, eval_seed)
+    todo = module.zero_shot_tasks(tasks)
+    n_eval = module.hparams.eval_episodes if eval_episodes is None else eval_episodes
+    first_seed = module.hparams.eval_seed if eval_seed is None else eval_seed
+    context = module.evaluation_context
+    quality = quality or context.get("quality", "medium")
+    settings = {"strategy": strategy, "steps": steps, "lr": lr, "batch_size": batch_size, "seed": seed,
+                "quality": quality, "trained": list(DECODER), "loss": "dt"}
+    settings.update({"k": k} if strategy == "share" else {"episodes": episodes})
+    if strategy == "share" and k == 0:  # plain zero-shot: nothing to fine-tune on
+        result = module.zero_shot([t.task for t in todo], n_eval, first_seed, progress)
+        result["adaptation"] = settings
+        return result
+
+    import numpy as np
+
+    returns, lengths, success, chosen = [], [], [], {}
+    for j, task in enumerate(todo):
+        callback = (DataSharing(task.task, k, steps, lr) if strategy == "share"
+                    else FewShotFinetune(task.task, episodes, steps, lr, quality=quality))
+        data = DATAMODULES[context["benchmark"]](
+            quality=quality, context_length=module.hparams.context_length, batch_size=batch_size,
+            steps_per_epoch=steps, seed=seed, val_tasks=context.get("val_tasks"),
+            goal_words=context.get("goal_words", "paper"), data_root=data_root, collect_missing=False,
+        )
+        data.load_state_dict(context)  # the pretrained statistics: setup then only reads the episodes
+        adapted = copy.deepcopy(module)  # the pretrained weights are never changed in place
+        torch.manual_seed(seed)
+        trainer = L.Trainer(max_steps=steps, limit_val_batches=0, num_sanity_val_steps=0, logger=False,
+                            enable_checkpointing=False, enable_progress_bar=progress, enable_model_summary=False,
+                            callbacks=[callback], accelerator=module.device.type, devices=1)
+        trainer.fit(adapted, datamodule=data)
+        result = adapted.zero_shot([task.task], n_eval, first_seed + j * n_eval, progress)
+        entry = result["tasks"][str(task.task)]
+        returns.append(entry["returns"])
+        lengths.append([entry["mean_length"]] * n_eval)
+        success.append([entry.get("success_rate", 0.0)] * n_eval)
+        chosen[str(task.task)] = {"data": callback.chosen, "final_loss_dt": _last_loss(trainer)}
+        del adapted, trainer
+    suite = module.evaluation_suite()
+    metaworld = suite.family == "metaworld"
+    out = summarise(suite, todo, n_eval, first_seed, np.concatenate(returns), np.concatenate(lengths),
+                    np.concatenate(success) if metaworld else None)
+    for task, info in chosen.items():
+        out["tasks"][task]["adaptation"] = info
+    out["adaptation"] = settings
+    return out
+
+
+def _last_loss(trainer) -> float | None:
+    value = trainer.callback_metrics.get("train/loss_dt")
+    return None if value is None else round(float(value), 5)
