@@ -5,7 +5,9 @@
     python scripts/acceptance_report.py --runs runs/tuning/lr5e-4_wu100 --out results/tuning/lr5e-4_wu100.json
 
 For every benchmark and variant under --runs, each seed's *last* evaluation (the checkpoint the run
-ends with: no step is chosen by its return): mean return over the evaluated tasks (the test tasks,
+ends with: no step is chosen by its return) with the ``zero_shot_target`` of conf/<benchmark>.yaml
+(where the fit evaluated with another target, scripts/retarget_runs.py's evaluation of the same last
+checkpoint; the table names the target where it is not the expert mean): mean return over the evaluated tasks (the test tasks,
 or the held-out training tasks of a val_tasks split), success rate on Meta-World, and TBM's
 per-pair-type ranking accuracies averaged over the run's last 100 logged steps; then mean and
 (population) std over seeds. Beside them: a uniform random policy through the same evaluation
@@ -90,6 +92,27 @@ def evaluations(run: Path) -> list[dict]:
     return sorted(found, key=lambda r: r["global_step"])
 
 
+def config_target(benchmark: str) -> str:
+    """The zero_shot_target of conf/<benchmark>.yaml (what its runs are evaluated with)."""
+    from omegaconf import OmegaConf
+
+    path = ROOT / "conf" / f"{benchmark}.yaml"
+    model = OmegaConf.load(path).get("model", {}) if path.exists() else {}
+    return model.get("zero_shot_target", "expert_mean")
+
+
+def final_evaluation(run: Path, evals: list[dict], target: str) -> dict | None:
+    """The last step's evaluation with ``target``: the fit's own, or ``retarget_runs.py``'s of its last checkpoint."""
+    last = evals[-1]
+    if last.get("zero_shot_target", "expert_mean") == target:
+        return last
+    for path in [*run.glob("version_*/zero_shot/retarget_step*.json"), *run.glob("retarget_step*.json")]:
+        result = json.loads(path.read_text())
+        if result["global_step"] == last["global_step"] and result.get("zero_shot_target") == target:
+            return result
+    return None
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", default=str(ROOT / "runs" / "acceptance"))
@@ -121,11 +144,17 @@ def main() -> None:
                 done = (seed_dir / "done.json").exists()
                 if not evals or not (done or args.partial):
                     continue
-                last = evals[-1]
+                last = final_evaluation(seed_dir, evals, config_target(benchmark))
+                if last is None:
+                    print(f"skip {seed_dir}: not evaluated with conf/{benchmark}.yaml's zero_shot_target "
+                          f"{config_target(benchmark)!r} (scripts/retarget_runs.py)")
+                    continue
                 first = first or last
                 tasks = sorted(int(t) for t in last["tasks"])
                 seeds[seed_dir.name.removeprefix("seed")] = {
                     "step": last["global_step"],
+                    "zero_shot_target": last.get("zero_shot_target", "expert_mean"),
+                    "retargeted": last is not evals[-1],
                     "mean_return": last["mean_return"],
                     **({"success_rate": last["success_rate"]} if "success_rate" in last else {}),
                     "per_task": {t: v["mean_return"] for t, v in last["tasks"].items()},
@@ -164,7 +193,9 @@ def main() -> None:
             rnd_text = f"{rnd['mean_return']:.1f}" + (f" ({rnd['success_rate']:.0%})" if "success_rate" in rnd else "")
             walls = [s["wall_s"] for s in v["seeds"].values() if s.get("wall_s")]
             wall_text = f"{np.mean(walls) / 60:.0f} min" if walls else ""
-            lines.append(f"| {benchmark} | {variant} | {len(v['seeds'])} | {steps} | {per_seed} | {v['mean']:.1f} | {v['std']:.1f} "
+            target = config_target(benchmark)
+            name = benchmark if target == "expert_mean" else f"{benchmark} (target {target})"
+            lines.append(f"| {name} | {variant} | {len(v['seeds'])} | {steps} | {per_seed} | {v['mean']:.1f} | {v['std']:.1f} "
                          f"| {success} | {rank_text} | {rnd_text} | {data_text} | {wall_text} |")
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(out) as tmp:

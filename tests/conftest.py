@@ -71,3 +71,25 @@ def tiny_ml10(tmp_path_factory):
 def tiny_vel(tmp_path_factory):
     """Cheetah-vel expert data of every task, test tasks included (for few-shot adaptation): 3 x 12 steps each."""
     return write_synthetic_data(tmp_path_factory.mktemp("vel"), "cheetah_vel", test_tasks=True)
+
+
+@pytest.fixture(scope="session")
+def tiny_vel_ckpt(tmp_path_factory, tiny_vel):
+    """A tiny TG-DT fitted by ``tgdt fit --config conf/cheetah_vel.yaml`` on :func:`tiny_vel` (4 steps)."""
+    from pathlib import Path
+
+    from tgdt.cli import main
+
+    repo = Path(__file__).resolve().parents[1]
+    out = tmp_path_factory.mktemp("vel_fit")
+    code = main(["fit", "--config", str(repo / "conf" / "cheetah_vel.yaml"), "--data.init_args.quality", "expert",
+                 "--data.init_args.data_root", str(tiny_vel), "--trainer.default_root_dir", str(out),
+                 "--trainer.logger.init_args.save_dir", str(out),
+                 "--data.init_args.collect_missing", "false", "--data.init_args.batch_size", "4",
+                 "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
+                 "--model.width", "16", "--model.layers", "1", "--model.tbm_anchors", "2", "--model.warmup_steps", "2",
+                 "--model.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "100",
+                 "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false"])
+    assert code == 0
+    [ckpt] = out.glob("**/checkpoints/last.ckpt")
+    return ckpt

@@ -1,7 +1,6 @@
 """Adaptation (tgdt.adaptation): data sharing and few-shot fine-tuning of the decoder, per test task."""
 
 import json
-from pathlib import Path
 
 import lightning as L
 import pytest
@@ -12,25 +11,10 @@ from tgdt.cli import main
 from tgdt.data.datamodule import CheetahVelDataModule
 from tgdt.model.lightning import TGDTModule
 
-REPO = Path(__file__).resolve().parents[1]
-TINY = [
-    "--data.init_args.collect_missing", "false", "--data.init_args.batch_size", "4",
-    "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
-    "--model.width", "16", "--model.layers", "1", "--model.tbm_anchors", "2", "--model.warmup_steps", "2",
-    "--model.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "100",
-    "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false",
-]
-
 
 @pytest.fixture(scope="module")
-def pretrained(tmp_path_factory, tiny_vel):
-    out = tmp_path_factory.mktemp("vel_fit")
-    code = main(["fit", "--config", str(REPO / "conf" / "cheetah_vel.yaml"), "--data.init_args.quality", "expert",
-                 "--data.init_args.data_root", str(tiny_vel), "--trainer.default_root_dir", str(out),
-                 "--trainer.logger.init_args.save_dir", str(out), *TINY])
-    assert code == 0
-    [ckpt] = out.glob("**/checkpoints/last.ckpt")
-    return ckpt
+def pretrained(tiny_vel_ckpt):
+    return tiny_vel_ckpt
 
 
 def _data(root, **kw):

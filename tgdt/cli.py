@@ -75,7 +75,7 @@ def _build_parser() -> argparse.ArgumentParser:
     test = commands.add_parser(
         "test", help="zero-shot evaluation of a checkpoint on its own (with --config: Lightning's test loop)"
     )
-    test.add_argument("--ckpt_path", required=True, help="a TG-DT checkpoint (tgdt fit writes last.ckpt)")
+    _add_model_arguments(test)
     test.add_argument("--episodes", type=int, default=None, help="episodes per test task (default: the model's eval_episodes, 50)")
     test.add_argument("--tasks", type=int, nargs="+", default=None, help="test tasks to evaluate (default: all)")
     test.add_argument("--seed", type=int, default=0, help="episode i of the evaluation resets with seed + i")
@@ -88,7 +88,7 @@ def _build_parser() -> argparse.ArgumentParser:
     adapt = commands.add_parser(
         "adapt", help="adapt a checkpoint to each test task (data sharing or few-shot), then evaluate each copy"
     )
-    adapt.add_argument("--ckpt_path", required=True, help="a TG-DT checkpoint (tgdt fit writes last.ckpt)")
+    _add_model_arguments(adapt)
     adapt.add_argument("--strategy", required=True, choices=("share", "few-shot"),
                        help="share: the k training trajectories with the nearest descriptions (no test-task data); "
                        "few-shot: --episodes trajectories of the test task")
@@ -106,6 +106,20 @@ def _build_parser() -> argparse.ArgumentParser:
     adapt.add_argument("--output", default=None, help="JSON file for the results (default: beside the checkpoint)")
     adapt.add_argument("--device", default="cpu", help="torch device to run the model on")
     adapt.set_defaults(run=_run_adapt)
+
+    zoo = commands.add_parser("zoo", help="the pretrained TG-DT models: list, info, download, push")
+    zoo_commands = zoo.add_subparsers(dest="zoo_command", metavar="ACTION", required=True)
+    zoo_commands.add_parser("list", help="the registered models and their zero-shot figures").set_defaults(run=_run_zoo_list)
+    for action, text in (("info", "a model's registry entry and card"),
+                         ("download", "fetch a model's files (zoo folder, HF cache or Hub) and check their sha256")):
+        cmd = zoo_commands.add_parser(action, help=text)
+        cmd.add_argument("name", help="a zoo model, e.g. cheetah_vel-medium (tgdt zoo list)")
+        cmd.set_defaults(run=_run_zoo_info if action == "info" else _run_zoo_download)
+    push = zoo_commands.add_parser("push", help="upload a model's folder to a Hub repo (needs a token)")
+    push.add_argument("name", help="a zoo model")
+    push.add_argument("--repo-id", required=True, help="Hub repo to push to, e.g. you/tgdt-cheetah_vel-medium")
+    push.add_argument("--private", action="store_true")
+    push.set_defaults(run=_run_zoo_push)
 
     behaviour = commands.add_parser("behaviour", help="train the behaviour policies that collect the offline data")
     behaviour_commands = behaviour.add_subparsers(dest="behaviour_command", metavar="ACTION", required=True)
@@ -175,23 +189,54 @@ def _checkpoint_only_test(argv: list[str]) -> bool:
     return argv[0] == "test" and not any(a == "--config" or a.startswith("--config=") for a in argv)
 
 
+def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument("--ckpt_path", help="a TG-DT checkpoint (tgdt fit writes last.ckpt)")
+    which.add_argument("--model", help="a pretrained model: zoo:NAME (tgdt zoo list), or a save_pretrained folder")
+
+
+def _model_source(args: argparse.Namespace, suffix: str):
+    """(what to load, the default output path) of --ckpt_path / --model."""
+    from pathlib import Path
+
+    if args.ckpt_path:
+        ckpt = Path(args.ckpt_path)
+        return str(ckpt), ckpt.with_name(ckpt.stem + suffix)
+    name = args.model.removeprefix("zoo:")
+    return args.model, Path(f"{Path(name).name}{suffix}")
+
+
+def _load_model(source: str, device: str):
+    from pathlib import Path
+
+    from tgdt.model.lightning import TGDTModule
+
+    if source.startswith("zoo:"):
+        from tgdt import zoo
+
+        zoo.model_entry(source.removeprefix("zoo:"))  # an unknown name: one line listing the zoo
+        return TGDTModule.from_pretrained(source.removeprefix("zoo:"), map_location=device)
+    if Path(source).is_dir():
+        return TGDTModule.from_pretrained(source, map_location=device)
+    return TGDTModule.from_checkpoint(source, device=device)
+
+
 def _run_test(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from tgdt.evaluation import format_result, write_result
     from tgdt.model.checks import check_evaluation_options
-    from tgdt.model.lightning import TGDTModule
     from tgdt.utils.io import check_folder
 
-    ckpt = Path(args.ckpt_path)
+    source, default_output = _model_source(args, ".zero_shot.json")
     check_evaluation_options(args.tasks, args.episodes, args.seed)  # before the checkpoint loads, not after
-    output = Path(args.output) if args.output else ckpt.with_name(ckpt.stem + ".zero_shot.json")
+    output = Path(args.output) if args.output else default_output
     if output.is_dir():
         raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
     check_folder(output.parent, f"the folder of --output {output}")
-    module = TGDTModule.from_checkpoint(ckpt, device=args.device)
+    module = _load_model(source, args.device)
     result = module.zero_shot(tasks=args.tasks, episodes=args.episodes, seed=args.seed, progress=True, target=args.target)
-    result["checkpoint"] = str(ckpt)
+    result["checkpoint" if args.ckpt_path else "model"] = source
     print(format_result(result))
     out = write_result(result, output)
     print(f"written to {out}")
@@ -206,7 +251,7 @@ def _run_adapt(args: argparse.Namespace) -> int:
     from tgdt.model.checks import check_evaluation_options
     from tgdt.utils.io import check_folder
 
-    ckpt = Path(args.ckpt_path)
+    source, default_output = _model_source(args, "")
     check_evaluation_options(args.tasks, args.eval_episodes, args.eval_seed)
     for name in ("k", "episodes", "steps", "batch_size"):
         value = getattr(args, name)
@@ -215,24 +260,68 @@ def _run_adapt(args: argparse.Namespace) -> int:
     if not 0 < args.lr < 1:
         raise ValueError(f"--lr must be in (0, 1), got {args.lr}")
     what = f"k{args.k}" if args.strategy == "share" else f"episodes{args.episodes}"
-    output = Path(args.output) if args.output else ckpt.with_name(f"{ckpt.stem}.adapt_{args.strategy}_{what}.json")
+    output = Path(args.output) if args.output else default_output.with_name(f"{default_output.name}.adapt_{args.strategy}_{what}.json")
     if output.is_dir():
         raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
     check_folder(output.parent, f"the folder of --output {output}")
-    module = _load_model(args.ckpt_path, args.device)
+    module = _load_model(source, args.device)
     result = adapt(module, args.strategy, args.tasks, k=args.k, episodes=args.episodes, steps=args.steps, lr=args.lr,
                    batch_size=args.batch_size, seed=args.seed, eval_episodes=args.eval_episodes,
                    eval_seed=args.eval_seed, quality=args.quality, data_root=args.data_root)
-    result["checkpoint"] = str(ckpt)
+    result["checkpoint" if args.ckpt_path else "model"] = source
     print(f"adapted ({args.strategy}, {what}, {args.steps} steps at lr {args.lr}) then " + format_result(result))
     print(f"written to {write_result(result, output)}")
     return 0
 
 
-def _load_model(path: str, device: str):
-    from tgdt.model.lightning import TGDTModule
+def _run_zoo_list(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.table import Table
 
-    return TGDTModule.from_checkpoint(path, device=device)
+    from tgdt import zoo
+
+    table = Table(title=f"tgdt zoo ({zoo.zoo_dir()})")
+    table.add_column("model", no_wrap=True)
+    for column in ("benchmark", "quality", "zero-shot (seeds)", "trained by"):
+        table.add_column(column, overflow="fold")
+    for name in zoo.model_names():
+        e = zoo.model_entry(name)
+        z = e["zero_shot"]
+        table.add_row(name, e["benchmark"], e["quality"], f"{z['mean']:.1f} +- {z['std']:.1f} ({len(z['seeds'])})", e["trained_by"])
+    Console().print(table)
+    if not zoo.model_names():
+        print("no pretrained models registered")
+    return 0
+
+
+def _run_zoo_info(args: argparse.Namespace) -> int:
+    import json
+
+    from tgdt import zoo
+
+    entry = zoo.model_entry(args.name)
+    print(json.dumps({k: v for k, v in entry.items() if k != "hyperparameters"}, indent=2))
+    return 0
+
+
+def _run_zoo_download(args: argparse.Namespace) -> int:
+    from tgdt import zoo
+
+    print(zoo.resolve_model(args.name))
+    return 0
+
+
+def _run_zoo_push(args: argparse.Namespace) -> int:
+    from huggingface_hub import HfApi
+
+    from tgdt import zoo
+
+    folder = zoo.resolve_model(args.name)
+    api = HfApi(endpoint=__import__("os").environ.get("HF_ENDPOINT"))
+    api.create_repo(args.repo_id, private=args.private, exist_ok=True)
+    info = api.upload_folder(repo_id=args.repo_id, folder_path=str(folder), commit_message=f"tgdt zoo: {args.name}")
+    print(f"pushed {args.name} to {info}")
+    return 0
 
 
 def _add_dataclass_arguments(parser: argparse.ArgumentParser, module: str, name: str) -> None:

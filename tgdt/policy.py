@@ -124,6 +124,13 @@ class TGDTPolicy:
 
         return cls(TGDTModule.from_checkpoint(path, device=device), texts, target_returns)
 
+    @classmethod
+    def from_pretrained(cls, name_or_path: str | Path, texts, target_returns=None, device: str = "cpu") -> TGDTPolicy:
+        """A policy of a pretrained model: a zoo name (e.g. "cheetah_vel-medium"), a folder, or a Hub repo id."""
+        from tgdt.model.lightning import TGDTModule
+
+        return cls(TGDTModule.from_pretrained(str(name_or_path), map_location=device), texts, target_returns)
+
     @torch.no_grad()
     def _encode_texts(self):
         """The texts' keys and values for every cross-attention layer: fixed for the episode, so computed once."""

@@ -22,8 +22,11 @@ loading checks the installed one is the same file and puts its weights back.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import lightning as L
 import torch
+from huggingface_hub import PyTorchModelHubMixin
 from torchmetrics import MeanMetric
 
 from tgdt.model.checks import (
@@ -64,7 +67,13 @@ def _build_text_encoder(name: str, trainable_layers: int) -> PretrainedTextEncod
     return encoder
 
 
-class TGDTModule(L.LightningModule):
+class TGDTModule(
+    L.LightningModule,
+    PyTorchModelHubMixin,
+    library_name="tgdt",
+    license="mit",
+    tags=["reinforcement-learning", "offline-rl", "decision-transformer", "zero-shot", "tgdt"],
+):
     def __init__(
         self,
         state_dim: int,
@@ -317,6 +326,45 @@ class TGDTModule(L.LightningModule):
             return cls.load_from_checkpoint(io.BytesIO(data), map_location=map_location, weights_only=False)
         except (RuntimeError, KeyError) as err:  # e.g. a state dict that does not fit this tgdt's model
             raise ValueError(f"{path}: does not load into this tgdt's model ({str(err).strip().splitlines()[0]})") from err
+
+    # ---- pretrained folders (tgdt.model.hub): config.json + model.safetensors + README.md ----
+    def save_pretrained(self, save_directory, **kwargs):
+        """Write a pretrained folder (see :mod:`tgdt.model.hub`); ``push_to_hub=True, repo_id=...`` also uploads it."""
+        from tgdt.model import hub
+
+        return super().save_pretrained(save_directory, config=hub.hub_config(self), **kwargs)
+
+    def _save_pretrained(self, save_directory: Path) -> None:
+        from tgdt.model import hub
+
+        hub.save(self, save_directory)
+
+    @classmethod
+    def from_pretrained(cls, name_or_path, **kwargs) -> TGDTModule:
+        """A pretrained TG-DT: a zoo name (``tgdt zoo list``, e.g. "cheetah_vel-medium"), a folder, or a Hub repo id.
+
+        A zoo name resolves through :func:`tgdt.zoo.resolve_model` (the zoo folder, the local Hugging
+        Face cache, then the Hub; every file sha256-checked). Loading is strict (see :mod:`tgdt.model.hub`).
+        """
+        from tgdt import zoo
+
+        if isinstance(name_or_path, str) and name_or_path in zoo.model_names():
+            name_or_path = zoo.resolve_model(name_or_path)
+        return super().from_pretrained(name_or_path, **kwargs)
+
+    @classmethod
+    def _from_pretrained(cls, *, model_id, revision=None, cache_dir=None, force_download=False, local_files_only=False,
+                         token=None, map_location="cpu", strict=True, **model_kwargs) -> TGDTModule:
+        from tgdt.model import hub
+
+        folder = Path(model_id)
+        if not folder.is_dir():  # a Hub repo id: config.json came with the mixin; the weights now
+            from huggingface_hub import hf_hub_download
+
+            folder = Path(hf_hub_download(model_id, hub.WEIGHTS, revision=revision, cache_dir=cache_dir,
+                                          force_download=force_download, token=token,
+                                          local_files_only=local_files_only)).parent
+        return hub.load(cls, folder, check_device(map_location), **model_kwargs)
 
     def configure_optimizers(self):
         """AdamW with two groups, as nanoGPT: weight decay on the matrices of linear layers only.

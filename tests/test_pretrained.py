@@ -1,0 +1,160 @@
+"""Pretrained folders (tgdt.model.hub) and the zoo's models: save, strict load, resolution, the CLI."""
+
+import hashlib
+import json
+import re
+import shutil
+
+import pytest
+import torch
+from safetensors.torch import load_file, save_file
+
+from tgdt import zoo
+from tgdt.cli import main
+from tgdt.model.lightning import TGDTModule
+from tgdt.policy import TGDTPolicy
+from tests.test_zoo import hub  # noqa: F401  (the loopback Hub fixture)
+
+NAME = "cheetah_vel-expert"
+
+
+@pytest.fixture(scope="module")
+def folder(tiny_vel_ckpt, tmp_path_factory):
+    out = tmp_path_factory.mktemp("pretrained")
+    TGDTModule.from_checkpoint(tiny_vel_ckpt).save_pretrained(out)
+    return out
+
+
+def test_save_pretrained_writes_config_and_inference_weights_only(folder):
+    config = json.loads((folder / "config.json").read_text())
+    assert config["evaluation_context"]["benchmark"] == "cheetah_vel" and len(config["evaluation_context"]["state_mean"]) == 17
+    assert config["evaluation_context"]["data_returns"] and config["text_encoder_identity"]["weights_sha256"]
+    assert config["width"] == 16 and config["zero_shot_target"] == "expert_mean"
+    weights = load_file(folder / "model.safetensors")
+    assert not [k for k in weights if k.startswith(("model.encoders_m.", "text_encoder.model.")) or "queue" in k]
+    assert "model.decoder_blocks.0.self_attn.qkv.weight" in weights or any(k.startswith("model.decoder_blocks.0.self_attn") for k in weights)
+    assert not [k for k in weights if k.startswith("model.decoder_blocks.0.ffn")]  # shared FFN: stored once
+    assert (folder / "README.md").exists()
+
+
+def test_from_pretrained_acts_as_the_checkpoint(folder, tiny_vel_ckpt):
+    module, loaded = TGDTModule.from_checkpoint(tiny_vel_ckpt), TGDTModule.from_pretrained(str(folder))
+    assert not loaded.training
+    a = module.zero_shot([2], episodes=2)["tasks"]["2"]["returns"]
+    b = loaded.zero_shot([2], episodes=2)["tasks"]["2"]["returns"]
+    assert a == b
+    online = dict(loaded.model.encoders.named_parameters())
+    assert all(torch.equal(p, online[n]) for n, p in loaded.model.encoders_m.named_parameters())
+
+
+@pytest.mark.parametrize("damage, message", [
+    ("drop", "missing"), ("extra", "unexpected"), ("shape", "is (3,)"), ("garbage", "not a readable safetensors"),
+])
+def test_loading_is_strict(folder, tmp_path, damage, message):
+    bad = tmp_path / "bad"
+    shutil.copytree(folder, bad)
+    weights = load_file(bad / "model.safetensors")
+    if damage == "drop":
+        weights.pop("model.action_head.0.weight")
+    elif damage == "extra":
+        weights["model.surplus"] = torch.zeros(2)
+    elif damage == "shape":
+        weights["model.decoder_norm.weight"] = torch.zeros(3)
+    if damage == "garbage":
+        (bad / "model.safetensors").write_bytes(b"\x00" * 64)
+    else:
+        save_file(weights, bad / "model.safetensors")
+    with pytest.raises(ValueError, match=re.escape(message)):
+        TGDTModule.from_pretrained(str(bad))
+
+
+def _registry(tmp_path, folder, monkeypatch, name=NAME):
+    root = tmp_path / "zoo"
+    files = {f: hashlib.sha256((folder / f).read_bytes()).hexdigest() for f in ("config.json", "model.safetensors", "README.md")}
+    entry = {"folder": f"tgdt/{name}", "files": files, "benchmark": "cheetah_vel", "quality": "expert",
+             "trained_by": "tgdt fit ...", "zero_shot": {"mean": -1.0, "std": 0.5, "seeds": [0]}}
+    root.mkdir()
+    (root / "registry.json").write_text(json.dumps({"files": {}, "datasets": {}, "models": {name: entry}}))
+    monkeypatch.setenv("TGDT_ZOO", str(root))
+    from huggingface_hub import constants
+
+    monkeypatch.setattr(constants, "HF_HUB_CACHE", str(tmp_path / "hf" / "hub"))
+    monkeypatch.setattr(constants, "HF_HUB_OFFLINE", False)
+    return root
+
+
+def test_a_zoo_model_in_the_zoo_folder_loads_by_name(folder, tmp_path, monkeypatch, capsys):
+    root = _registry(tmp_path, folder, monkeypatch)
+    shutil.copytree(folder, root / "tgdt" / NAME)
+    monkeypatch.setenv("HF_ENDPOINT", "http://127.0.0.1:9")  # nothing listens: no download may happen
+    assert zoo.resolve_model(NAME) == root / "tgdt" / NAME
+    policy = TGDTPolicy.from_pretrained(NAME, "Run forward at 1.0 m/s.", target_returns=-50)
+    assert policy.act(torch.zeros(17).numpy()).shape == (6,)
+    assert main(["zoo", "list"]) == 0 and NAME in capsys.readouterr().out
+    out = tmp_path / "r.json"
+    assert main(["test", "--model", f"zoo:{NAME}", "--episodes", "1", "--tasks", "2", "--output", str(out)]) == 0
+    assert json.loads(out.read_text())["model"] == f"zoo:{NAME}"
+
+
+def test_a_zoo_model_comes_from_the_hub_then_the_cache_then_offline(folder, tmp_path, monkeypatch, hub):  # noqa: F811
+    _registry(tmp_path, folder, monkeypatch)
+    monkeypatch.setenv("HF_ENDPOINT", hub["url"])
+    monkeypatch.setenv("TGDT_HUB_REPO", "tgdt/zoo-models")
+    for f in ("config.json", "model.safetensors", "README.md"):
+        hub["files"][f"tgdt/{NAME}/{f}"] = (folder / f).read_bytes()
+    fetched = zoo.resolve_model(NAME)
+    assert str(tmp_path / "hf") in str(fetched)
+    hub["files"].clear()  # the Hub forgets it: the cache still serves it, online and offline
+    from huggingface_hub import constants
+
+    monkeypatch.setattr(constants, "HF_HUB_OFFLINE", True)
+    assert zoo.resolve_model(NAME) == fetched
+    assert TGDTModule.from_pretrained(NAME).evaluation_context["benchmark"] == "cheetah_vel"
+
+
+def test_offline_and_not_cached_is_one_clear_line(folder, tmp_path, monkeypatch):
+    _registry(tmp_path, folder, monkeypatch)
+    from huggingface_hub import constants
+
+    monkeypatch.setattr(constants, "HF_HUB_OFFLINE", True)
+    with pytest.raises(ValueError, match="nor the local Hugging Face cache"):
+        zoo.resolve_model(NAME)
+
+
+def test_a_tampered_or_truncated_model_file_is_refused(folder, tmp_path, monkeypatch, hub):  # noqa: F811
+    root = _registry(tmp_path, folder, monkeypatch)
+    shutil.copytree(folder, root / "tgdt" / NAME)
+    data = (root / "tgdt" / NAME / "model.safetensors").read_bytes()
+    (root / "tgdt" / NAME / "model.safetensors").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ValueError, match="model.safetensors has sha256 .*tampered or truncated"):
+        zoo.resolve_model(NAME)
+    shutil.rmtree(root / "tgdt")
+    monkeypatch.setenv("HF_ENDPOINT", hub["url"])
+    monkeypatch.setenv("TGDT_HUB_REPO", "tgdt/zoo-tampered")
+    for f in ("config.json", "model.safetensors", "README.md"):
+        hub["files"][f"tgdt/{NAME}/{f}"] = (folder / f).read_bytes()
+    hub["files"][f"tgdt/{NAME}/config.json"] = b"{}"
+    with pytest.raises(ValueError, match="config.json has sha256"):
+        zoo.resolve_model(NAME)
+
+
+def test_zoo_commands_refuse_an_unknown_model_in_one_line(folder, tmp_path, monkeypatch, capsys):
+    _registry(tmp_path, folder, monkeypatch)
+    for argv in (["zoo", "info", "nope"], ["test", "--model", "zoo:nope"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert f"'nope' is not a zoo model; zoo models: {NAME}" in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("name", zoo.model_names())
+def test_a_published_model_lands_within_its_cards_figures(name):
+    """Re-evaluate each model of the shipped zoo briefly: 10 episodes of its first test task."""
+    entry = zoo.model_entry(name)
+    module = TGDTModule.from_pretrained(name)
+    first = module.evaluation_suite().test_tasks[0]  # episode i of the first task resets with eval_seed + i
+    task, card = str(first), entry["zero_shot"]["per_task"][str(first)]
+    result = module.zero_shot([int(task)], episodes=10, seed=entry["zero_shot"]["eval_seed"])
+    # the card's figure is over 50 episodes of the same initial states' sequence: the first 10 of
+    # them vary by the episode std / sqrt(10); 4 of those is the noise allowed
+    noise = 4 * card["published_seed_episode_std"] / 10**0.5 + 1e-3
+    assert abs(result["mean_return"] - card["published_seed"]) <= noise
