@@ -52,7 +52,7 @@ def publish(runs: Path, seed: int, zoo: Path) -> None:
     import torch
 
     from acceptance_report import config_target, evaluations, final_evaluation
-    from tgdt.data.datamodule import DATAMODULES
+    from tgdt.data.datamodule import with_data_returns
     from tgdt.model.lightning import TGDTModule
 
     [ckpt] = sorted((runs / f"seed{seed}").glob("version_*/checkpoints/last.ckpt"))
@@ -62,11 +62,7 @@ def publish(runs: Path, seed: int, zoo: Path) -> None:
     if context.get("val_tasks"):
         raise SystemExit(f"{ckpt}: a val_tasks (tuning) checkpoint; publish runs trained on every training task")
     target = config_target(benchmark)
-    if not context.get("data_returns"):  # trained before the context kept them: the same numbers, from its data
-        dm = DATAMODULES[benchmark](quality=quality, collect_missing=False, goal_words=context.get("goal_words", "paper"))
-        dm.setup("fit")
-        context["data_returns"] = dm.evaluation_context()["data_returns"]
-        context["quality"] = quality
+    module.evaluation_context = context = with_data_returns(context)
     module.hparams["zero_shot_target"] = target  # what conf/<benchmark>.yaml evaluates with
     # the figures: every seed's final evaluation with that target
     seeds = {}

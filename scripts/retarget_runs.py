@@ -24,11 +24,10 @@ def main() -> None:
 
     import torch
 
-    from tgdt.data.datamodule import DATAMODULES
+    from tgdt.data.datamodule import with_data_returns
     from tgdt.evaluation import format_result, write_result
     from tgdt.model.lightning import TGDTModule
 
-    data_returns = {}
     for ckpt in sorted(Path(args.runs).glob("*/seed*/version_*/checkpoints/last.ckpt")):
         run = ckpt.parents[2]
         if not (run / "done.json").exists():
@@ -40,15 +39,7 @@ def main() -> None:
             print(f"skip {out} (done)")
             continue
         module = TGDTModule.from_checkpoint(ckpt)
-        context = module.evaluation_context
-        if not context.get("data_returns"):
-            key = (context["benchmark"], context.get("quality", "medium"), tuple(context.get("val_tasks") or ()))
-            if key not in data_returns:
-                dm = DATAMODULES[key[0]](quality=key[1], val_tasks=list(key[2]) or None, collect_missing=False,
-                                         goal_words=context.get("goal_words", "paper"))
-                dm.setup("fit")
-                data_returns[key] = dm.evaluation_context()["data_returns"]
-            context["data_returns"] = data_returns[key]
+        module.evaluation_context = with_data_returns(module.evaluation_context)
         result = module.zero_shot(target=args.target)
         result["global_step"] = step
         result["checkpoint"] = str(ckpt)

@@ -28,18 +28,14 @@ def main() -> None:
     p.add_argument("--statistics", nargs="+", default=list(STATISTICS), choices=STATISTICS)
     args = p.parse_args()
 
-    from tgdt.data.datamodule import DATAMODULES
+    from tgdt.data.datamodule import with_data_returns
     from tgdt.model.lightning import TGDTModule
 
     module = TGDTModule.from_checkpoint(args.ckpt)
     context = module.evaluation_context
     if not context.get("val_tasks"):
         raise SystemExit(f"{args.ckpt}: not a val_tasks checkpoint; targets are chosen on held-out training tasks only")
-    if not context.get("data_returns"):  # a checkpoint from before they were stored: the same numbers, from its data
-        dm = DATAMODULES[context["benchmark"]](quality=context.get("quality", "medium"), val_tasks=context["val_tasks"],
-                                               goal_words=context.get("goal_words", "paper"), collect_missing=False)
-        dm.setup("fit")
-        context["data_returns"] = dm.evaluation_context()["data_returns"]
+    context = module.evaluation_context = with_data_returns(context)
     out = {"ckpt": args.ckpt, "benchmark": context["benchmark"], "val_tasks": context["val_tasks"],
            "episodes": args.episodes, "results": {}}
     for name in args.statistics:

@@ -68,16 +68,19 @@ def adapt(
 
     import numpy as np
 
+    base = DATAMODULES[context["benchmark"]](
+        quality=quality, context_length=module.hparams.context_length, batch_size=batch_size,
+        steps_per_epoch=steps, seed=seed, val_tasks=context.get("val_tasks"),
+        goal_words=context.get("goal_words", "paper"), data_root=data_root, collect_missing=False,
+    )
+    base.load_state_dict(context)  # the pretrained statistics: setup then only reads the episodes
+    base.setup("fit")  # once: every task's copy starts from the same training episodes
     returns, lengths, success, chosen = [], [], [], {}
     for j, task in enumerate(todo):
         callback = (DataSharing(task.task, k, steps, lr) if strategy == "share"
                     else FewShotFinetune(task.task, episodes, steps, lr, quality=quality))
-        data = DATAMODULES[context["benchmark"]](
-            quality=quality, context_length=module.hparams.context_length, batch_size=batch_size,
-            steps_per_epoch=steps, seed=seed, val_tasks=context.get("val_tasks"),
-            goal_words=context.get("goal_words", "paper"), data_root=data_root, collect_missing=False,
-        )
-        data.load_state_dict(context)  # the pretrained statistics: setup then only reads the episodes
+        data = copy.copy(base)
+        data.train_episodes = dict(base.train_episodes)  # the callback replaces the copy's, not base's
         adapted = copy.deepcopy(module)  # the pretrained weights are never changed in place
         torch.manual_seed(seed)
         trainer = L.Trainer(max_steps=steps, limit_val_batches=0, num_sanity_val_steps=0, logger=False,

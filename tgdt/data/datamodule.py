@@ -349,10 +349,13 @@ class OfflineDataModule(L.LightningDataModule):
             raise ValueError(f"task {task} is not a test task of {self.benchmark}; test tasks: {list(self.suite.test_tasks)}")
         data = self._load(task, quality or self.hparams.quality).episodes
         picked = [data[i] for i in np.unique(np.linspace(0, len(data) - 1, num=min(episodes, len(data))).round().astype(int))]
-        train_stats = {}
-        for t in self.suite.train_tasks:
-            expert = self._load(t, "expert")
-            train_stats[t] = TaskStats.from_episodes(expert.returns.tolist(), expert.lengths.tolist())
+        if self.train_stats is not None:  # the same expert statistics, already at hand (or a checkpoint's)
+            train_stats = {int(t): TaskStats(**s) for t, s in self.train_stats.items()}
+        else:
+            train_stats = {}
+            for t in self.suite.train_tasks:
+                expert = self._load(t, "expert")
+                train_stats[t] = TaskStats.from_episodes(expert.returns.tolist(), expert.lengths.tolist())
         stats = infer_task_stats(self.suite, task, train_stats)
         for e in picked:
             e.meta["description"] = describe_trajectory(self.suite, task, stats, e.episode_return).text
@@ -394,6 +397,22 @@ class ML45DataModule(OfflineDataModule):
 
 
 DATAMODULES = {m.benchmark: m for m in (CheetahDirDataModule, CheetahVelDataModule, AntDirDataModule, ML10DataModule, ML45DataModule)}
+
+
+def with_data_returns(context: dict, data_root=None) -> dict:
+    """``context`` with its training data's returns, read from the datasets when it lacks them.
+
+    For checkpoints saved before evaluation contexts kept them (``zero_shot_target`` needs them):
+    the same numbers a fit of today computes, from the same training tasks' data.
+    """
+    if context.get("data_returns"):
+        return context
+    quality = context.get("quality", "medium")
+    data = DATAMODULES[context["benchmark"]](quality=quality, val_tasks=context.get("val_tasks"), data_root=data_root,
+                                             goal_words=context.get("goal_words", "paper"), collect_missing=False)
+    data.load_state_dict(context)
+    data.setup("fit")
+    return {**context, "quality": quality, "data_returns": data.evaluation_context()["data_returns"]}
 
 
 def return_statistics(returns) -> dict[str, float]:

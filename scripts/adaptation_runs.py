@@ -1,0 +1,75 @@
+"""Adapt the acceptance runs' TG-DT checkpoints to each test task: data sharing (K) and few-shot; one JSON per run.
+
+    python scripts/adaptation_runs.py --benchmarks cheetah_vel --seeds 0 1 2
+    python scripts/adaptation_report.py          # -> results/adaptation.{json,md}, results/figures/adaptation_*.png
+
+For each benchmark, seed and setting (``share:K``: data sharing with K training trajectories, K = 0
+being plain zero-shot; ``few-shot:N``: N test-task trajectories), ``tgdt.adaptation.adapt`` on the
+last checkpoint of ``runs/acceptance/<benchmark>/full/seed<N>`` (``tgdt fit --config
+conf/<benchmark>.yaml``, medium data), evaluated with the config's ``zero_shot_target``. Writes
+``results/adaptation/runs/<benchmark>/seed<N>/<setting>.json``; a run whose JSON exists is skipped,
+so the script resumes. The fine-tuning settings (steps, lr) are the ones chosen on val_tasks
+(conf/README.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+SETTINGS = ("share:0", "share:1", "share:2", "share:4", "share:8", "few-shot:1", "few-shot:5")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--runs", default=str(ROOT / "runs" / "acceptance"))
+    p.add_argument("--out", default=str(ROOT / "results" / "adaptation" / "runs"))
+    p.add_argument("--benchmarks", nargs="+", default=["cheetah_vel", "ant_dir", "ml10"])
+    p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    p.add_argument("--settings", nargs="+", default=list(SETTINGS))
+    p.add_argument("--steps", type=int, default=200)
+    p.add_argument("--lr", type=float, default=1e-4)
+    args = p.parse_args()
+
+    import torch
+
+    from acceptance_report import config_target
+    from tgdt.adaptation import adapt
+    from tgdt.data.datamodule import with_data_returns
+    from tgdt.evaluation import write_result
+    from tgdt.model.lightning import TGDTModule
+
+    for benchmark in args.benchmarks:
+        for seed in args.seeds:
+            ckpts = sorted((Path(args.runs) / benchmark / "full" / f"seed{seed}").glob("version_*/checkpoints/last.ckpt"))
+            if not ckpts:
+                print(f"skip {benchmark} seed {seed}: no finished acceptance run")
+                continue
+            module = None
+            for setting in args.settings:
+                strategy, n = setting.split(":")
+                out = Path(args.out) / benchmark / f"seed{seed}" / f"{strategy}_{n}.json"
+                if out.exists():
+                    continue
+                if module is None:
+                    module = TGDTModule.from_checkpoint(ckpts[-1])
+                    module.evaluation_context = with_data_returns(module.evaluation_context)
+                    module.hparams["zero_shot_target"] = config_target(benchmark)
+                start = time.perf_counter()
+                result = adapt(module, strategy, k=int(n) if strategy == "share" else 0,
+                               episodes=int(n) if strategy == "few-shot" else 1, steps=args.steps, lr=args.lr,
+                               seed=seed)
+                result.update(checkpoint=str(ckpts[-1]), wall_s=round(time.perf_counter() - start, 1),
+                              machine=f"{platform.machine()}, {torch.get_num_threads()} torch threads, CPU")
+                write_result(result, out)
+                print(f"{benchmark} seed {seed} {setting}: {result['mean_return']:.1f} ({result['wall_s']:.0f} s)", flush=True)
+
+
+if __name__ == "__main__":
+    main()
