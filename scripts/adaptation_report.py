@@ -56,12 +56,14 @@ def main() -> None:
 
 
 def _order(name: str):
-    strategy, n = name.split("_")
-    return (strategy != "share", int(n))
+    strategy, n = name.split("_")[:2]
+    return (strategy != "share", int(n), name)
 
 
 def _label(name: str) -> str:
-    strategy, n = name.split("_")
+    strategy, n, *tag = name.split("_")
+    if tag:
+        return _label(f"{strategy}_{n}") + f" ({'_'.join(tag)})"
     if strategy == "share":
         return "zero-shot" if n == "0" else f"data sharing K={n}"
     return f"few-shot, {n} episode{'s' if n != '1' else ''}"

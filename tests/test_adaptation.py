@@ -159,3 +159,16 @@ def test_a_callback_refuses_a_task_that_is_not_a_test_task(pretrained, tiny_vel)
     module = TGDTModule.from_checkpoint(pretrained)
     with pytest.raises(ValueError, match="task 3 is not a test task of cheetah_vel"):
         _finetune(module, FewShotFinetune(task=3, episodes=1, steps=1), tiny_vel)
+
+
+def test_an_adapted_copy_can_ask_for_the_best_return_of_its_episodes(pretrained, tiny_vel):
+    module = TGDTModule.from_checkpoint(pretrained)
+    callback = FewShotFinetune(task=2, episodes=2, steps=1, lr=1e-3, target="episodes_max")
+    _finetune(module, callback, tiny_vel)
+    best = max(c["return"] for c in callback.chosen)
+    [task] = module.zero_shot_tasks([2])
+    assert task.target_return == pytest.approx(best, abs=1e-3) and f"{best:.1f}" in task.description
+    other = module.zero_shot_tasks([26])[0]  # another task keeps the model's own target
+    assert other.target_return == TGDTModule.from_checkpoint(pretrained).zero_shot_tasks([26])[0].target_return
+    with pytest.raises(ValueError, match="target must be one of model, episodes_max, episodes_mean"):
+        FewShotFinetune(task=2, target="best")

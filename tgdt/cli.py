@@ -98,6 +98,9 @@ def _build_parser() -> argparse.ArgumentParser:
     adapt.add_argument("--lr", type=float, default=1e-4, help="fine-tuning AdamW learning rate (constant)")
     adapt.add_argument("--batch-size", type=int, default=16, help="segments per fine-tuning step")
     adapt.add_argument("--seed", type=int, default=0, help="seed of the fine-tuning (segments, dropout)")
+    adapt.add_argument("--target", default="model", choices=("model", "episodes_max", "episodes_mean"),
+                       help="what an adapted copy asks for: the model's zero_shot_target, or the best / mean return "
+                       "of the episodes it was fine-tuned on")
     adapt.add_argument("--quality", default=None, help="data the episodes come from (default: what the model trained on)")
     adapt.add_argument("--tasks", type=int, nargs="+", default=None, help="test tasks to adapt to (default: all)")
     adapt.add_argument("--eval-episodes", type=int, default=None, help="evaluation episodes per task (default: the model's, 50)")
@@ -267,7 +270,8 @@ def _run_adapt(args: argparse.Namespace) -> int:
     module = _load_model(source, args.device)
     result = adapt(module, args.strategy, args.tasks, k=args.k, episodes=args.episodes, steps=args.steps, lr=args.lr,
                    batch_size=args.batch_size, seed=args.seed, eval_episodes=args.eval_episodes,
-                   eval_seed=args.eval_seed, quality=args.quality, data_root=args.data_root)
+                   eval_seed=args.eval_seed, quality=args.quality, target=args.target,
+                   data_root=args.data_root)
     result["checkpoint" if args.ckpt_path else "model"] = source
     print(f"adapted ({args.strategy}, {what}, {args.steps} steps at lr {args.lr}) then " + format_result(result))
     print(f"written to {write_result(result, output)}")

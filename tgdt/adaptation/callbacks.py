@@ -24,6 +24,7 @@ from lightning.pytorch.callbacks import BaseFinetuning
 # TBM's head, and the momentum copies. The text layers run through the shared feed-forward layers,
 # so the description's keys and values are recomputed at every step.
 DECODER = ("decoder_blocks", "decoder_norm", "action_head")
+TARGETS = ("model", "episodes_max", "episodes_mean")  # what an adapted copy asks for (DecoderFinetuning)
 
 
 class DecoderFinetuning(BaseFinetuning):
@@ -31,7 +32,7 @@ class DecoderFinetuning(BaseFinetuning):
 
     strategy = "decoder"
 
-    def __init__(self, task: int, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0):
+    def __init__(self, task: int, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0, target: str = "model"):
         """
         Args:
             task: the test task adapted to (of the checkpoint's benchmark; its val_tasks for a
@@ -39,8 +40,14 @@ class DecoderFinetuning(BaseFinetuning):
             steps: optimiser steps of fine-tuning.
             lr: AdamW's learning rate (constant after the warm-up); weight decay as the checkpoint's.
             warmup_steps: linear warm-up steps.
+            target: the return the adapted copy asks for on ``task``: "model" (the model's
+                ``zero_shot_target``, as zero-shot) or "episodes_max" / "episodes_mean" (the best /
+                mean return of the episodes it was fine-tuned on).
         """
         super().__init__()
+        if target not in TARGETS:
+            raise ValueError(f"target must be one of {', '.join(TARGETS)}, got {target!r}")
+        self.target = target
         for name, value, low in (("steps", steps, 1), ("warmup_steps", warmup_steps, 0)):
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
@@ -73,14 +80,18 @@ class DecoderFinetuning(BaseFinetuning):
             raise ValueError(f"the data module holds out tasks {list(data.suite.test_tasks)}, the model {context['val_tasks']}")
         pl_module.check_test_task(self.task)
         data.load_state_dict(context)  # the pretrained statistics, not ones recomputed from the chosen data
-        data.train_episodes = {self.task: self.episodes(data, pl_module)}
+        episodes = self.episodes(data, pl_module)
+        data.train_episodes = {self.task: episodes}
+        returns = [e.episode_return for e in episodes]
+        self._target_return = {"model": None, "episodes_max": max(returns), "episodes_mean": sum(returns) / len(returns)}[self.target]
         super().setup(trainer, pl_module, stage)  # -> freeze_before_training
 
     def freeze_before_training(self, pl_module) -> None:
         self.freeze(pl_module, train_bn=False)
         self.make_trainable([getattr(pl_module.model, name) for name in DECODER])
         pl_module.finetuning = {"strategy": self.strategy, "task": self.task, "steps": self.steps, "lr": self.lr,
-                                "warmup_steps": self.warmup_steps, "trained": list(DECODER)}
+                                "warmup_steps": self.warmup_steps, "trained": list(DECODER), "target": self.target,
+                                "target_return": getattr(self, "_target_return", None)}
 
     def finetune_function(self, pl_module, epoch: int, optimizer) -> None:
         pass  # nothing is unfrozen later
@@ -105,8 +116,8 @@ class FewShotFinetune(DecoderFinetuning):
     strategy = "few-shot"
 
     def __init__(self, task: int, episodes: int = 5, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0,
-                 quality: str | None = None):
-        super().__init__(task, steps, lr, warmup_steps)
+                 quality: str | None = None, target: str = "model"):
+        super().__init__(task, steps, lr, warmup_steps, target)
         if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
             raise ValueError(f"episodes must be a positive number of test-task trajectories, got {episodes!r}")
         self.n_episodes, self.quality = episodes, quality
@@ -128,8 +139,9 @@ class DataSharing(DecoderFinetuning):
 
     strategy = "share"
 
-    def __init__(self, task: int, k: int = 2, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0):
-        super().__init__(task, steps, lr, warmup_steps)
+    def __init__(self, task: int, k: int = 2, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0,
+                 target: str = "model"):
+        super().__init__(task, steps, lr, warmup_steps, target)
         if isinstance(k, bool) or not isinstance(k, int) or k < 1:
             raise ValueError(f"k must be a positive number of training trajectories, got {k!r} (k = 0 is plain zero-shot)")
         self.k = k

@@ -21,6 +21,7 @@ def adapt(
     eval_episodes: int | None = None,
     eval_seed: int | None = None,
     quality: str | None = None,
+    target: str = "model",
     data_root: str | None = None,
     progress: bool = False,
 ) -> dict:
@@ -38,6 +39,8 @@ def adapt(
             same initial states.
         quality: the data the few-shot episodes (or shared trajectories) come from (default: what
             the model was trained on).
+        target: what each adapted copy asks for: "model" (its zero_shot_target), "episodes_max"
+            or "episodes_mean" (of the episodes it was fine-tuned on); see DecoderFinetuning.
     """
     import lightning as L
     import torch
@@ -59,7 +62,7 @@ def adapt(
     context = module.evaluation_context
     quality = quality or context.get("quality", "medium")
     settings = {"strategy": strategy, "steps": steps, "lr": lr, "batch_size": batch_size, "seed": seed,
-                "quality": quality, "trained": list(DECODER), "loss": "dt"}
+                "quality": quality, "target": target, "trained": list(DECODER), "loss": "dt"}
     settings.update({"k": k} if strategy == "share" else {"episodes": episodes})
     if strategy == "share" and k == 0:  # plain zero-shot: nothing to fine-tune on
         result = module.zero_shot([t.task for t in todo], n_eval, first_seed, progress)
@@ -77,8 +80,8 @@ def adapt(
     base.setup("fit")  # once: every task's copy starts from the same training episodes
     returns, lengths, success, chosen = [], [], [], {}
     for j, task in enumerate(todo):
-        callback = (DataSharing(task.task, k, steps, lr) if strategy == "share"
-                    else FewShotFinetune(task.task, episodes, steps, lr, quality=quality))
+        callback = (DataSharing(task.task, k, steps, lr, target=target) if strategy == "share"
+                    else FewShotFinetune(task.task, episodes, steps, lr, quality=quality, target=target))
         data = copy.copy(base)
         data.train_episodes = dict(base.train_episodes)  # the callback replaces the copy's, not base's
         adapted = copy.deepcopy(module)  # the pretrained weights are never changed in place

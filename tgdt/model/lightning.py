@@ -243,7 +243,18 @@ class TGDTModule(
                 raise ValueError(f"zero-shot target {target!r} needs the training data's returns, which this "
                                  "checkpoint's evaluation context lacks (it predates them); use 'expert_mean'")
             targets = {int(t): s[target.removeprefix("data_")] for t, s in context["data_returns"].items()}
-        return zero_shot_tasks(suite, train_stats, tasks if tasks is not None else self.hparams.eval_tasks, targets)
+        todo = zero_shot_tasks(suite, train_stats, tasks if tasks is not None else self.hparams.eval_tasks, targets)
+        adapted = (self.finetuning or {}).get("target_return")
+        if adapted is not None:  # an adapted copy asks for the return of the episodes it learned from
+            import dataclasses
+
+            from tgdt.tasks import describe_trajectory, infer_task_stats
+
+            for i, t in enumerate(todo):
+                if t.task == self.finetuning["task"]:
+                    text = describe_trajectory(suite, t.task, infer_task_stats(suite, t.task, train_stats), adapted).text
+                    todo[i] = dataclasses.replace(t, description=text, target_return=float(adapted))
+        return todo
 
     def zero_shot(self, tasks=None, episodes=None, seed=None, progress=False, target: str | None = None) -> dict:
         """Evaluate on the test tasks from their descriptions alone; see :mod:`tgdt.evaluation`."""
