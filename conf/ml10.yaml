@@ -24,6 +24,7 @@ model:
   weight_decay: 1.0e-4
   warmup_steps: 100          # paper 10k over 5000 iterations; see conf/README.md
   eval_episodes: 50
+  zero_shot_target: data_mean  # ask for the training data's mean return, not the expert's (val_tasks: conf/README.md)
   eval_max_envs: 25          # environments alive at once: a Meta-World env holds ~23 MB, 250 ~5.9 GB
 trainer:
   max_steps: 1000

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+README_MARKERS = ("<!-- adaptation_report.py: start -->", "<!-- adaptation_report.py: end -->")
 
 
 def main() -> None:
@@ -22,6 +23,7 @@ def main() -> None:
     p.add_argument("--runs", default=str(ROOT / "results" / "adaptation" / "runs"))
     p.add_argument("--out", default=str(ROOT / "results" / "adaptation.json"))
     p.add_argument("--figures", default=str(ROOT / "results" / "figures"))
+    p.add_argument("--readme", action="store_true", help="also put the table into README.md, between its markers")
     args = p.parse_args()
     from tgdt.utils.io import write_text_atomic
 
@@ -52,6 +54,12 @@ def main() -> None:
     out = Path(args.out)
     write_text_atomic(out, json.dumps(report, indent=2) + "\n")
     write_text_atomic(out.with_suffix(".md"), "\n".join(lines) + "\n")
+    if args.readme:
+        readme = ROOT / "README.md"
+        text = readme.read_text()
+        start, end = README_MARKERS
+        head, rest = text.split(start, 1)
+        write_text_atomic(readme, head + start + "\n" + "\n".join(lines) + "\n" + end + rest.split(end, 1)[1])
     print("\n".join(lines))
 
 
