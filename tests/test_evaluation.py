@@ -96,3 +96,63 @@ def test_evaluation_refuses_a_wave_of_no_environments():
     with pytest.raises(ValueError, match="max_envs must be a positive number of environments or None, got 0"):
         evaluate(lambda texts, targets: ObservationPolicy(len(texts), 6), load_suite("cheetah_dir"),
                  [ZeroShotTask(0, "forward", 100.0)], episodes=1, max_envs=0)
+
+
+def _manual(suite, task, seed, act_dim, **kw):
+    """One episode of ObservationPolicy in a plain env: per-step infos."""
+    env = suite.make_env(task, **kw)
+    obs, _ = env.reset(seed=seed)
+    policy, infos, done = ObservationPolicy(1, act_dim), [], False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(policy.act(obs[None])[0])
+        infos.append(info)
+        done = terminated or truncated
+    return infos
+
+
+def test_cheetah_vel_evaluation_reports_the_velocity_achieved_against_the_goal():
+    suite = load_suite("cheetah_vel")
+    tasks = [ZeroShotTask(2, "slow", -50.0), ZeroShotTask(26, "fast", -50.0)]
+    result = evaluate(lambda texts, targets: ObservationPolicy(len(texts), 6), suite, tasks, episodes=2, seed=3)
+    for j, t in enumerate(tasks):
+        entry = result["tasks"][str(t.task)]
+        manual = [np.mean([i["x_velocity"] for i in _manual(suite, t.task, 3 + 2 * j + e, 6)]) for e in range(2)]
+        assert entry["velocities"] == pytest.approx(manual, abs=1e-4)
+        assert entry["goal_velocity"] == suite.parameters[t.task]
+    g = result["goal_following"]
+    assert g["requested"] == [suite.parameters[2], suite.parameters[26]]
+    assert g["mean_absolute_error"] == pytest.approx(np.mean(np.abs(np.array(g["achieved"]) - g["requested"])), abs=1e-3)
+
+
+def test_ant_dir_evaluation_reports_the_heading_of_the_displacement():
+    suite = load_suite("ant_dir")
+    task = suite.test_tasks[0]
+    result = evaluate(lambda texts, targets: ObservationPolicy(len(texts), 8), suite, [ZeroShotTask(task, "go", 100.0)],
+                      episodes=1, seed=0)
+    infos = _manual(suite, task, 0, 8)
+    heading = np.degrees(np.arctan2(np.mean([i["y_velocity"] for i in infos]), np.mean([i["x_velocity"] for i in infos]))) % 360
+    entry = result["tasks"][str(task)]
+    assert entry["heading_deg"] == pytest.approx(heading, abs=1e-3)
+    error = abs((heading - np.degrees(suite.parameters[task]) + 180) % 360 - 180)
+    assert entry["heading_error_deg"] == pytest.approx(error, abs=1e-3)
+
+
+def test_metaworld_time_to_success_is_the_first_successful_step(monkeypatch):
+    import gymnasium
+
+    suite = load_suite("ml10")
+    task = suite.test_tasks[0]
+    original, calls = gymnasium.vector.SyncVectorEnv.step, {"n": 0}
+
+    def step(self, actions):  # success from step 7 on, in every env
+        obs, rew, term, trunc, info = original(self, actions)
+        calls["n"] += 1
+        for where in (info, info.get("final_info", {})):
+            if "success" in where:
+                where["success"] = np.full_like(where["success"], float(calls["n"] >= 7))
+        return obs, rew, term, trunc, info
+
+    monkeypatch.setattr(gymnasium.vector.SyncVectorEnv, "step", step)
+    result = evaluate(lambda texts, targets: RandomPolicy(len(texts), 4), suite, [ZeroShotTask(task, "reach", 500.0)],
+                      episodes=2, seed=0)
+    assert result["tasks"][str(task)]["mean_time_to_success"] == 7.0 and result["success_rate"] == 1.0

@@ -29,7 +29,7 @@ def test_save_pretrained_writes_config_and_inference_weights_only(folder):
     config = json.loads((folder / "config.json").read_text())
     assert config["evaluation_context"]["benchmark"] == "cheetah_vel" and len(config["evaluation_context"]["state_mean"]) == 17
     assert config["evaluation_context"]["data_returns"] and config["text_encoder_identity"]["weights_sha256"]
-    assert config["width"] == 16 and config["zero_shot_target"] == "expert_mean"
+    assert config["width"] == 16 and config["zero_shot_target"] == "data_mean"  # conf/cheetah_vel.yaml's
     weights = load_file(folder / "model.safetensors")
     assert not [k for k in weights if k.startswith(("model.encoders_m.", "text_encoder.model.")) or "queue" in k]
     assert "model.decoder_blocks.0.self_attn.qkv.weight" in weights or any(k.startswith("model.decoder_blocks.0.self_attn") for k in weights)

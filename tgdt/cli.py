@@ -209,19 +209,19 @@ def _model_source(args: argparse.Namespace, suffix: str):
     return args.model, Path(f"{Path(name).name}{suffix}")
 
 
-def _load_model(source: str, device: str):
-    from pathlib import Path
-
+def _load_model(args: argparse.Namespace):
+    """The module of --ckpt_path (a Lightning checkpoint) or --model (zoo:NAME, a pretrained folder or a Hub id)."""
     from tgdt.model.lightning import TGDTModule
 
-    if source.startswith("zoo:"):
+    if args.ckpt_path:
+        return TGDTModule.from_checkpoint(args.ckpt_path, device=args.device)
+    name = args.model
+    if name.startswith("zoo:"):
         from tgdt import zoo
 
-        zoo.model_entry(source.removeprefix("zoo:"))  # an unknown name: one line listing the zoo
-        return TGDTModule.from_pretrained(source.removeprefix("zoo:"), map_location=device)
-    if Path(source).is_dir():
-        return TGDTModule.from_pretrained(source, map_location=device)
-    return TGDTModule.from_checkpoint(source, device=device)
+        name = name.removeprefix("zoo:")
+        zoo.model_entry(name)  # an unknown name: one line listing the zoo
+    return TGDTModule.from_pretrained(name, map_location=args.device)
 
 
 def _run_test(args: argparse.Namespace) -> int:
@@ -237,7 +237,7 @@ def _run_test(args: argparse.Namespace) -> int:
     if output.is_dir():
         raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
     check_folder(output.parent, f"the folder of --output {output}")
-    module = _load_model(source, args.device)
+    module = _load_model(args)
     result = module.zero_shot(tasks=args.tasks, episodes=args.episodes, seed=args.seed, progress=True, target=args.target)
     result["checkpoint" if args.ckpt_path else "model"] = source
     print(format_result(result))
@@ -267,7 +267,7 @@ def _run_adapt(args: argparse.Namespace) -> int:
     if output.is_dir():
         raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
     check_folder(output.parent, f"the folder of --output {output}")
-    module = _load_model(source, args.device)
+    module = _load_model(args)
     result = adapt(module, args.strategy, args.tasks, k=args.k, episodes=args.episodes, steps=args.steps, lr=args.lr,
                    batch_size=args.batch_size, seed=args.seed, eval_episodes=args.eval_episodes,
                    eval_seed=args.eval_seed, quality=args.quality, target=args.target,

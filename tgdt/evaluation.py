@@ -91,17 +91,23 @@ def evaluate(
         raise ValueError(f"max_envs must be a positive number of environments or None, got {max_envs}")
     slots = [(t, e) for t in tasks for e in range(episodes)]
     wave = len(slots) if max_envs is None else max_envs
-    returns, lengths, success = [], [], []
-    for start in range(0, len(slots), wave):
-        r, n, s = _rollout(make_policy, suite, slots[start : start + wave], seed + start, progress)
-        returns.append(r), lengths.append(n), success.append(s)
-    metaworld = suite.family == "metaworld"
-    return summarise(suite, tasks, episodes, seed, np.concatenate(returns), np.concatenate(lengths),
-                     np.concatenate(success) if metaworld else None)
+    waves = [_rollout(make_policy, suite, slots[start : start + wave], seed + start, progress)
+             for start in range(0, len(slots), wave)]
+    per_episode = {key: np.concatenate([w[key] for w in waves]) for key in waves[0]}
+    return summarise(suite, tasks, episodes, seed, per_episode)
 
 
-def _rollout(make_policy, suite: TaskSuite, slots, seed: int, progress: bool):
-    """Every (task, episode) of ``slots`` side by side in one vector env; slot i resets with ``seed + i``."""
+# What each family's episodes record besides the return: per-step info summed over the episode's
+# steps (divided by its length: a mean per step), for the goal-following metrics (goal_metrics).
+GOAL_INFO = {"cheetah_vel": ("x_velocity",), "cheetah_dir": ("x_velocity",), "ant_dir": ("x_velocity", "y_velocity")}
+
+
+def _rollout(make_policy, suite: TaskSuite, slots, seed: int, progress: bool) -> dict[str, np.ndarray]:
+    """Every (task, episode) of ``slots`` side by side in one vector env; slot i resets with ``seed + i``.
+
+    Returns per-slot arrays: "return", "length", and "success" / "time_to_success" (Meta-World;
+    NaN: never) or the mean of each of the family's ``GOAL_INFO`` quantities over the episode.
+    """
     import gymnasium
 
     metaworld = suite.family == "metaworld"
@@ -118,22 +124,32 @@ def _rollout(make_policy, suite: TaskSuite, slots, seed: int, progress: bool):
     observations, _ = envs.reset(seed=[seed + i for i in range(len(slots))])
     n = len(slots)
     returns, lengths = np.zeros(n), np.zeros(n, dtype=int)
-    success, alive = np.zeros(n), np.ones(n, dtype=bool)
+    success, first_success, alive = np.zeros(n), np.full(n, np.nan), np.ones(n, dtype=bool)
+    sums = {key: np.zeros(n) for key in GOAL_INFO.get(suite.family, ())}
     rewards = None
     with _bar(progress, suite.episode_length, f"zero-shot {suite.name}: {n} episodes") as bar:
         while alive.any():
             actions = policy.act(observations, rewards)
             observations, rewards, terminated, truncated, info = envs.step(actions)
+            done = terminated | truncated
             returns += np.where(alive, rewards, 0.0)
             lengths += alive
             if metaworld:
-                success = np.maximum(success, np.where(alive, step_info(info, "success", terminated | truncated), 0.0))
-            alive &= ~(terminated | truncated)  # a finished env restarts (SAME_STEP); its new episode is not counted
+                succeeded = alive & (step_info(info, "success", done) > 0)
+                first_success = np.where(succeeded & np.isnan(first_success), lengths, first_success)
+                success = np.maximum(success, succeeded)
+            for key in sums:
+                sums[key] += np.where(alive, step_info(info, key, done), 0.0)
+            alive &= ~done  # a finished env restarts (SAME_STEP); its new episode is not counted
             bar()
     envs.close()
     del envs, policy
     gc.collect()  # free this wave's simulators before the next wave builds its own
-    return returns, lengths, success
+    out = {"return": returns, "length": lengths}
+    if metaworld:
+        out.update(success=success, time_to_success=first_success)
+    out.update({key: total / np.maximum(lengths, 1) for key, total in sums.items()})
+    return out
 
 
 def step_info(info: dict, key: str, done: np.ndarray) -> np.ndarray:
@@ -152,21 +168,59 @@ def step_info(info: dict, key: str, done: np.ndarray) -> np.ndarray:
     return value.astype(float)
 
 
-def summarise(suite, tasks, episodes, seed, returns, lengths, success) -> dict:
+def summarise(suite, tasks, episodes, seed, per_episode: dict[str, np.ndarray]) -> dict:
+    """The evaluation's JSON: per task its returns, length and goal-following, then :func:`aggregate`."""
     per_task = {}
     for i, t in enumerate(tasks):
-        r = returns[i * episodes : (i + 1) * episodes]
+        part = {key: values[i * episodes : (i + 1) * episodes] for key, values in per_episode.items()}
+        r = part["return"]
         entry = {
             "description": t.description,
             "target_return": t.target_return,
             "mean_return": float(r.mean()),
             "std_return": float(r.std()),
-            "mean_length": float(lengths[i * episodes : (i + 1) * episodes].mean()),
+            "mean_length": float(part["length"].mean()),
             "returns": [round(float(x), 3) for x in r],
         }
-        if success is not None:
-            entry["success_rate"] = float(success[i * episodes : (i + 1) * episodes].mean())
+        if "success" in part:
+            entry["success_rate"] = float(part["success"].mean())
+        entry.update(goal_metrics(suite, t.task, part))
         per_task[str(t.task)] = entry
+    return aggregate(suite, per_task, episodes, seed)
+
+
+def goal_metrics(suite: TaskSuite, task: int, part: dict[str, np.ndarray]) -> dict:
+    """What the agent achieved of what it was asked, per task (issue: goal-following metrics).
+
+    Cheetah-vel: mean forward velocity (m/s) against the goal velocity; Cheetah-dir: mean signed
+    velocity against the direction (+1 / -1); Ant-dir: the heading of the displacement (degrees)
+    and its error to the goal angle, and the mean speed along the goal direction; Meta-World: the
+    mean number of steps to the first success, over the episodes that succeed.
+    """
+    goal = suite.parameters[task]
+    if suite.family == "cheetah_vel":
+        v = part["x_velocity"]
+        return {"goal_velocity": float(goal), "mean_velocity": float(v.mean()), "velocities": [round(float(x), 4) for x in v]}
+    if suite.family == "cheetah_dir":
+        v = part["x_velocity"]
+        return {"goal_direction": float(goal), "mean_velocity": float(v.mean()),
+                "direction_agreement": float(np.mean(np.sign(v) == np.sign(goal)))}
+    if suite.family == "ant_dir":
+        vx, vy = part["x_velocity"], part["y_velocity"]
+        heading = np.arctan2(vy, vx)  # of the displacement: the mean velocity's direction
+        error = np.abs((heading - goal + np.pi) % (2 * np.pi) - np.pi)
+        mean_heading = np.arctan2(np.sin(heading).mean(), np.cos(heading).mean())
+        return {"goal_angle_deg": float(np.degrees(goal)), "heading_deg": float(np.degrees(mean_heading) % 360),
+                "heading_error_deg": float(np.degrees(error).mean()),
+                "speed_along_goal": float((vx * np.cos(goal) + vy * np.sin(goal)).mean())}
+    if "time_to_success" in part:
+        t = part["time_to_success"]
+        return {"mean_time_to_success": float(np.nanmean(t)) if np.isfinite(t).any() else None}
+    return {}
+
+
+def aggregate(suite: TaskSuite, per_task: dict[str, dict], episodes: int, seed: int) -> dict:
+    """The result of per-task entries: mean return, success rate, requested vs achieved across tasks."""
     result = {
         "benchmark": suite.name,
         "episodes_per_task": episodes,
@@ -174,8 +228,22 @@ def summarise(suite, tasks, episodes, seed, returns, lengths, success) -> dict:
         "mean_return": float(np.mean([v["mean_return"] for v in per_task.values()])),
         "tasks": per_task,
     }
-    if success is not None:
-        result["success_rate"] = float(np.mean([v["success_rate"] for v in per_task.values()]))
+    entries = list(per_task.values())
+    if all("success_rate" in v for v in entries):
+        result["success_rate"] = float(np.mean([v["success_rate"] for v in entries]))
+    if all("goal_velocity" in v for v in entries):
+        asked, got = np.array([v["goal_velocity"] for v in entries]), np.array([v["mean_velocity"] for v in entries])
+        result["goal_following"] = {"requested": asked.tolist(), "achieved": got.round(4).tolist(),
+                                    "mean_absolute_error": float(np.abs(got - asked).mean()),
+                                    "correlation": float(np.corrcoef(asked, got)[0, 1]) if len(entries) > 1 and got.std() > 0 else None}
+    elif all("goal_angle_deg" in v for v in entries):
+        result["goal_following"] = {"requested_deg": [v["goal_angle_deg"] for v in entries],
+                                    "achieved_deg": [round(v["heading_deg"], 2) for v in entries],
+                                    "mean_heading_error_deg": float(np.mean([v["heading_error_deg"] for v in entries]))}
+    elif all("goal_direction" in v for v in entries):
+        result["goal_following"] = {"requested": [v["goal_direction"] for v in entries],
+                                    "achieved": [round(v["mean_velocity"], 4) for v in entries],
+                                    "direction_agreement": float(np.mean([v["direction_agreement"] for v in entries]))}
     return result
 
 
@@ -195,6 +263,12 @@ def format_result(result: dict) -> str:
     lines = [f"zero-shot {result['benchmark']}, {result['episodes_per_task']} episodes per task (seed {result['seed']})"]
     for task, v in result["tasks"].items():
         extra = f"  success {v['success_rate']:.0%}" if "success_rate" in v else ""
+        if "goal_velocity" in v:
+            extra = f"  velocity {v['mean_velocity']:.2f} (goal {v['goal_velocity']:.2f})"
+        elif "goal_angle_deg" in v:
+            extra = f"  heading {v['heading_deg']:.0f} deg (goal {v['goal_angle_deg']:.0f})"
+        elif "goal_direction" in v:
+            extra = f"  velocity {v['mean_velocity']:.2f} (direction {v['goal_direction']:+.0f})"
         lines.append(f"  task {task:>3}: return {v['mean_return']:9.1f} +- {v['std_return']:7.1f}  (target {v['target_return']:.1f}){extra}")
     extra = f", success {result['success_rate']:.0%}" if "success_rate" in result else ""
     lines.append(f"  mean return {result['mean_return']:.1f}{extra}")

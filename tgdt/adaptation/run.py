@@ -47,7 +47,7 @@ def adapt(
 
     from tgdt.adaptation.callbacks import DECODER, DataSharing, FewShotFinetune
     from tgdt.data.datamodule import DATAMODULES
-    from tgdt.evaluation import summarise
+    from tgdt.evaluation import aggregate
     from tgdt.model.checks import check_evaluation_options
 
     if strategy not in STRATEGIES:
@@ -69,8 +69,6 @@ def adapt(
         result["adaptation"] = settings
         return result
 
-    import numpy as np
-
     base = DATAMODULES[context["benchmark"]](
         quality=quality, context_length=module.hparams.context_length, batch_size=batch_size,
         steps_per_epoch=steps, seed=seed, val_tasks=context.get("val_tasks"),
@@ -78,7 +76,7 @@ def adapt(
     )
     base.load_state_dict(context)  # the pretrained statistics: setup then only reads the episodes
     base.setup("fit")  # once: every task's copy starts from the same training episodes
-    returns, lengths, success, chosen = [], [], [], {}
+    per_task = {}
     for j, task in enumerate(todo):
         callback = (DataSharing(task.task, k, steps, lr, target=target) if strategy == "share"
                     else FewShotFinetune(task.task, episodes, steps, lr, quality=quality, target=target))
@@ -92,17 +90,10 @@ def adapt(
         trainer.fit(adapted, datamodule=data)
         result = adapted.zero_shot([task.task], n_eval, first_seed + j * n_eval, progress)
         entry = result["tasks"][str(task.task)]
-        returns.append(entry["returns"])
-        lengths.append([entry["mean_length"]] * n_eval)
-        success.append([entry.get("success_rate", 0.0)] * n_eval)
-        chosen[str(task.task)] = {"data": callback.chosen, "final_loss_dt": _last_loss(trainer)}
+        entry["adaptation"] = {"data": callback.chosen, "final_loss_dt": _last_loss(trainer)}
+        per_task[str(task.task)] = entry
         del adapted, trainer
-    suite = module.evaluation_suite()
-    metaworld = suite.family == "metaworld"
-    out = summarise(suite, todo, n_eval, first_seed, np.concatenate(returns), np.concatenate(lengths),
-                    np.concatenate(success) if metaworld else None)
-    for task, info in chosen.items():
-        out["tasks"][task]["adaptation"] = info
+    out = aggregate(module.evaluation_suite(), per_task, n_eval, first_seed)
     out["adaptation"] = settings
     return out
 
