@@ -172,3 +172,27 @@ def test_an_adapted_copy_can_ask_for_the_best_return_of_its_episodes(pretrained,
     assert other.target_return == TGDTModule.from_checkpoint(pretrained).zero_shot_tasks([26])[0].target_return
     with pytest.raises(ValueError, match="target must be one of model, episodes_max, episodes_mean"):
         FewShotFinetune(task=2, target="best")
+
+
+def test_a_text_that_quotes_no_return_takes_the_target_of_its_nearest_training_descriptions(pretrained):
+    from tgdt.policy import TGDTPolicy
+    from tgdt.retrieval import NEAREST_TASKS, retrieved_target_returns
+    from tgdt.tasks import TaskStats, describe_trajectory
+
+    module = TGDTModule.from_checkpoint(pretrained)
+    text = "Run forward at a steady 1.5 metres per second."
+    policy = TGDTPolicy(module, text)
+    [retrieved] = retrieved_target_returns(module, [text])
+    assert policy.target_returns.item() == pytest.approx(retrieved)
+    # the targets of the nearest training tasks' descriptions bound it
+    suite, targets = module.evaluation_suite(), module.training_targets()
+    stats = {int(t): TaskStats(**s) for t, s in module.evaluation_context["train_stats"].items()}
+    tasks = sorted(stats)
+    described = [describe_trajectory(suite, t, stats[t], targets[t]).text for t in tasks]
+    sims = (text_features(module, described) @ text_features(module, [text])[0]).tolist()
+    nearest = [tasks[i] for i in sorted(range(len(tasks)), key=lambda i: -sims[i])[:NEAREST_TASKS]]
+    assert min(targets[t] for t in nearest) - 1e-4 <= retrieved <= max(targets[t] for t in nearest) + 1e-4
+    # a templated text's own return wins, and a caller's number wins over both
+    quoted = module.zero_shot_tasks([2])[0]
+    assert TGDTPolicy(module, quoted.description).target_returns.item() == pytest.approx(quoted.target_return, abs=0.05)
+    assert TGDTPolicy(module, text, target_returns=-7.0).target_returns.item() == -7.0

@@ -102,10 +102,10 @@ def test_policy_api_runs_a_free_form_description_in_the_environment(trained):
     assert policy.t == 8
     policy.reset()
     assert policy.t == 0 and not policy.context["mask"].any()
-    # no expected return in free-form text: the training tasks' mean expected return is the target
-    context = policy.module.evaluation_context
-    mean = np.mean([s["expected_return"] for s in context["train_stats"].values()])
-    assert policy.target_returns.item() == pytest.approx(mean)
+    # no return in free-form text: the target comes from the nearest training descriptions
+    from tgdt.retrieval import retrieved_target_returns
+
+    assert policy.target_returns.item() == pytest.approx(retrieved_target_returns(policy.module, ["please jog forwards, gently"])[0])
 
 
 def test_target_return_is_read_from_a_templated_description():
@@ -196,8 +196,9 @@ def test_a_val_tasks_split_trains_on_the_other_training_tasks_and_evaluates_the_
     [ckpt] = out.glob("**/checkpoints/last.ckpt")
     context = torch.load(ckpt, map_location="cpu", weights_only=False)["tgdt"]["evaluation_context"]
     assert context["val_tasks"] == [0, 9] and set(context["train_stats"]) == {19, 29, 33, 36, 39, 40, 48, 49}
-    # their descriptions are inferred from the other training tasks only (the mean for Meta-World)
-    mean = np.mean([s["expected_return"] for s in context["train_stats"].values()])
+    # their descriptions are inferred from the other training tasks only (the mean for Meta-World);
+    # conf/ml10.yaml asks for the training data's mean return
+    mean = np.mean([s["mean"] for s in context["data_returns"].values()])
     assert result["tasks"]["0"]["target_return"] == pytest.approx(mean, abs=0.05)
     # the checkpoint evaluates the same held-out tasks on its own
     assert main(["test", "--ckpt_path", str(ckpt), "--episodes", "1", "--output", str(tmp_path / "r.json")]) == 0

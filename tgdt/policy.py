@@ -25,12 +25,14 @@ import torch
 
 from tgdt.data.normalisation import normalise_states
 
+_TRAJECTORY_RETURN = re.compile(r"demonstration yields a return of (-?\d+(?:\.\d+)?)")
 _EXPECTED_RETURN = re.compile(r"expected return of (-?\d+(?:\.\d+)?)")
 
 
 def target_return_from_text(text: str) -> float | None:
-    """The expected return a templated description quotes ("... yield an expected return of 512.3")."""
-    found = _EXPECTED_RETURN.search(text)
+    """The return a templated description asks for: its "This demonstration yields a return of R"
+    (what training conditioned the return-to-go on), else its "expected return of R"; None if neither."""
+    found = _TRAJECTORY_RETURN.search(text) or _EXPECTED_RETURN.search(text)
     return float(found.group(1)) if found else None
 
 
@@ -82,10 +84,6 @@ def _checked_target_returns(target_returns, n: int) -> list[float | None]:
     return [None if v is None else float(v) for v in values]
 
 
-def _quoted_or(quoted: float | None, fallback: float) -> float:
-    return fallback if quoted is None else quoted  # a quoted 0.0 is a target, not a missing one
-
-
 class TGDTPolicy:
     """Acts in ``len(texts)`` environments at once; a single string acts in one (no batch axis)."""
 
@@ -94,8 +92,11 @@ class TGDTPolicy:
         Args:
             module: a trained :class:`tgdt.model.lightning.TGDTModule` (with its evaluation context).
             texts: the task description of each environment, templated or free-form.
-            target_returns: the return-to-go each episode starts from; None takes the expected return
-                the description quotes, else the training tasks' mean expected return.
+            target_returns: the return-to-go each episode starts from. None (per text): the return
+                the description quotes (:func:`target_return_from_text`); a text that quotes none
+                (free-form) takes the target of the training tasks whose descriptions are nearest
+                it in the trained text space (:func:`tgdt.retrieval.retrieved_target_returns`,
+                under the model's ``zero_shot_target``). Give a number to override either.
         """
         self.single = isinstance(texts, str)
         self.texts = _checked_texts(texts)
@@ -104,11 +105,14 @@ class TGDTPolicy:
         context = module.evaluation_context
         if context is None:
             raise ValueError("the module has no evaluation context (state statistics); train it or load a checkpoint")
-        fallback = float(np.mean([s["expected_return"] for s in context["train_stats"].values()]))
-        self.target_returns = torch.tensor(
-            [t if t is not None else _quoted_or(target_return_from_text(x), fallback) for t, x in zip(target_returns, self.texts)],
-            dtype=torch.float32,
-        )
+        targets = [t if t is not None else target_return_from_text(x) for t, x in zip(target_returns, self.texts)]
+        missing = [i for i, t in enumerate(targets) if t is None]  # a quoted 0.0 is a target, not a missing one
+        if missing:
+            from tgdt.retrieval import retrieved_target_returns
+
+            for i, value in zip(missing, retrieved_target_returns(module, [self.texts[i] for i in missing])):
+                targets[i] = value
+        self.target_returns = torch.tensor(targets, dtype=torch.float32)
         self.state_mean = torch.as_tensor(context["state_mean"], dtype=torch.float32)
         self.state_std = torch.as_tensor(context["state_std"], dtype=torch.float32)
         self.rtg_scale = float(context["rtg_scale"])

@@ -13,7 +13,7 @@ own task through the same batched evaluation as ``tgdt test``; ``tgdt adapt`` is
 """
 
 from tgdt.adaptation.callbacks import DECODER, DataSharing, DecoderFinetuning, FewShotFinetune
-from tgdt.adaptation.retrieval import nearest_trajectories, text_features
+from tgdt.retrieval import nearest_trajectories, text_features
 from tgdt.adaptation.run import STRATEGIES, adapt
 
 __all__ = ["DECODER", "DataSharing", "DecoderFinetuning", "FewShotFinetune", "STRATEGIES", "adapt",

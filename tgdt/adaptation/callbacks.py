@@ -132,7 +132,7 @@ class DataSharing(DecoderFinetuning):
     """Description-guided data sharing (the paper's section 4): no test-task data at all.
 
     The ``k`` training trajectories whose descriptions are nearest the test task's description
-    (:func:`~tgdt.adaptation.retrieval.nearest_trajectories`), each described as the test task at
+    (:func:`~tgdt.retrieval.nearest_trajectories`), each described as the test task at
     that trajectory's own return (the test description with its return slot filled as training
     descriptions fill theirs), so the decoder learns from them *conditioned on the test description*.
     """
@@ -147,7 +147,7 @@ class DataSharing(DecoderFinetuning):
         self.k = k
 
     def episodes(self, datamodule, pl_module) -> list:
-        from tgdt.adaptation.retrieval import nearest_trajectories
+        from tgdt.retrieval import nearest_trajectories
         from tgdt.tasks import TaskStats, describe_trajectory, infer_task_stats
 
         from tgdt.model.checks import text_cache_dir

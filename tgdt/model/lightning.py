@@ -229,20 +229,11 @@ class TGDTModule(
         ``target`` overrides ``zero_shot_target`` (the same choices).
         """
         from tgdt.evaluation import zero_shot_tasks
-        from tgdt.model.checks import ZERO_SHOT_TARGETS
         from tgdt.tasks import TaskStats
 
-        target = self.hparams.get("zero_shot_target", "expert_mean") if target is None else target
-        if target not in ZERO_SHOT_TARGETS:
-            raise ValueError(f"zero-shot target must be one of {', '.join(ZERO_SHOT_TARGETS)}, got {target!r}")
         suite, context = self.evaluation_suite(), self.evaluation_context
         train_stats = {int(t): TaskStats(**s) for t, s in context["train_stats"].items()}
-        targets = None
-        if target != "expert_mean":
-            if not context.get("data_returns"):
-                raise ValueError(f"zero-shot target {target!r} needs the training data's returns, which this "
-                                 "checkpoint's evaluation context lacks (it predates them); use 'expert_mean'")
-            targets = {int(t): s[target.removeprefix("data_")] for t, s in context["data_returns"].items()}
+        targets = self.training_targets(target)
         todo = zero_shot_tasks(suite, train_stats, tasks if tasks is not None else self.hparams.eval_tasks, targets)
         adapted = (self.finetuning or {}).get("target_return")
         if adapted is not None:  # an adapted copy asks for the return of the episodes it learned from
@@ -255,6 +246,21 @@ class TGDTModule(
                     text = describe_trajectory(suite, t.task, infer_task_stats(suite, t.task, train_stats), adapted).text
                     todo[i] = dataclasses.replace(t, description=text, target_return=float(adapted))
         return todo
+
+    def training_targets(self, target: str | None = None) -> dict[int, float]:
+        """Each training task's target return under ``target`` (default: ``zero_shot_target``)."""
+        from tgdt.model.checks import ZERO_SHOT_TARGETS
+
+        target = self.hparams.get("zero_shot_target", "expert_mean") if target is None else target
+        if target not in ZERO_SHOT_TARGETS:
+            raise ValueError(f"zero-shot target must be one of {', '.join(ZERO_SHOT_TARGETS)}, got {target!r}")
+        context = self.evaluation_context
+        if target == "expert_mean":
+            return {int(t): float(s["expected_return"]) for t, s in context["train_stats"].items()}
+        if not context.get("data_returns"):
+            raise ValueError(f"zero-shot target {target!r} needs the training data's returns, which this "
+                             "checkpoint's evaluation context lacks (it predates them); use 'expert_mean'")
+        return {int(t): float(s[target.removeprefix("data_")]) for t, s in context["data_returns"].items()}
 
     def zero_shot(self, tasks=None, episodes=None, seed=None, progress=False, target: str | None = None) -> dict:
         """Evaluate on the test tasks from their descriptions alone; see :mod:`tgdt.evaluation`."""

@@ -1,4 +1,9 @@
-"""Descriptions compared in the trained text space: TBC's normalised [CLS] feature."""
+"""Descriptions compared in the trained text space (TBC's normalised [CLS] feature).
+
+Data sharing (:class:`tgdt.adaptation.DataSharing`) takes the training trajectories nearest a test
+description; a policy given a text that quotes no return takes its target from the training tasks
+whose descriptions are nearest (:func:`retrieved_target_returns`).
+"""
 
 from __future__ import annotations
 
@@ -40,3 +45,27 @@ def nearest_trajectories(module, query: str, episodes: dict[int, list], k: int) 
     similarity = (features[:-1] @ features[-1]).tolist()
     scored = sorted(((-similarity[position[x]], key) for x, key in zip(texts, keys)))
     return [(t, i, -s) for s, (t, i) in scored[:k]]
+
+
+NEAREST_TASKS = 3  # training tasks a retrieved target return is averaged over
+
+
+@torch.no_grad()
+def retrieved_target_returns(module, texts: list[str]) -> list[float]:
+    """Per text, the target return of the training tasks whose descriptions are nearest it.
+
+    Each training task is described as the test tasks are (its statistics, its target under the
+    model's ``zero_shot_target``); a text's target is the mean of its ``NEAREST_TASKS`` nearest
+    tasks' targets, weighted by their (non-negative) cosine similarity.
+    """
+    from tgdt.tasks import TaskStats, describe_trajectory
+
+    suite, targets = module.evaluation_suite(), module.training_targets()
+    stats = {int(t): TaskStats(**s) for t, s in module.evaluation_context["train_stats"].items()}
+    tasks = sorted(stats)
+    described = [describe_trajectory(suite, t, stats[t], targets[t]).text for t in tasks]
+    similarity = text_features(module, list(texts)) @ text_features(module, described).t()  # (N, tasks)
+    top = similarity.topk(min(NEAREST_TASKS, len(tasks)), dim=1)
+    weights = top.values.clamp(min=0) + 1e-8
+    values = torch.tensor([targets[t] for t in tasks], dtype=torch.float32)[top.indices]
+    return ((weights * values).sum(1) / weights.sum(1)).tolist()
