@@ -48,7 +48,8 @@ class SegmentStream(IterableDataset):
 
     def __init__(self, episodes: dict[int, list[Episode]], context_length: int, state_mean: np.ndarray,
                  state_std: np.ndarray, rtg_scale: float, quality: str, seed: int, samples: int = 16_000,
-                 segments_per_trajectory: int = 1, negative_gap: float | None = None):
+                 segments_per_trajectory: int = 1, negative_gap: float | None = None,
+                 variants: dict[int, list[list[str]]] | None = None, text_variety: float = 0.0):
         self.episodes = episodes
         self.tasks = sorted(episodes)
         self.k = context_length
@@ -58,6 +59,11 @@ class SegmentStream(IterableDataset):
         self.seed = seed
         self.samples = samples
         self.segments_per_trajectory = segments_per_trajectory
+        # text variety: with probability text_variety a trajectory draw reads one of its grammar
+        # sentences (variants[task][episode]) instead of its templated description, for all its segments
+        self.variants, self.text_variety = variants, float(text_variety)
+        if self.text_variety > 0 and not variants:
+            raise ValueError("text_variety > 0 needs the trajectories' grammar sentences (variants)")
         self._passes = 0
         self.negative_gap = float(0.2 * rtg_scale if negative_gap is None else negative_gap)
         if not self.negative_gap > 0:
@@ -84,13 +90,17 @@ class SegmentStream(IterableDataset):
         while produced < count:
             for task in rng.permutation(self.tasks):
                 episode_index = int(rng.integers(len(self.episodes[int(task)])))
+                variant = None
+                if self.text_variety > 0 and rng.random() < self.text_variety:
+                    variant = int(rng.integers(len(self.variants[int(task)][episode_index])))
                 for _ in range(min(self.segments_per_trajectory, count - produced)):
-                    yield self.segment(int(task), rng, episode_index)
+                    yield self.segment(int(task), rng, episode_index, variant)
                     produced += 1
                 if produced == count:
                     break
 
-    def segment(self, task: int, rng: np.random.Generator, episode_index: int | None = None) -> dict:
+    def segment(self, task: int, rng: np.random.Generator, episode_index: int | None = None,
+                variant: int | None = None) -> dict:
         if episode_index is None:
             episode_index = int(rng.integers(len(self.episodes[task])))
         episode = self.episodes[task][episode_index]
@@ -112,7 +122,7 @@ class SegmentStream(IterableDataset):
             "task": task,
             "quality": self.quality_index,
             "episode_return": float(episode.episode_return),
-            "description": episode.meta["description"],
+            "description": episode.meta["description"] if variant is None else self.variants[task][episode_index][variant],
             # a hard negative for TBM: the same task's description of a trajectory of another return
             "same_task_negative": self._other_return_description(task, episode_index, rng),
         }
@@ -182,6 +192,8 @@ class OfflineDataModule(L.LightningDataModule):
         collect_missing: bool = True,
         val_tasks: list[int] | None = None,
         goal_words: str = "paper",
+        text_variety: float = 0.0,
+        text_variants: int = 4,
     ):
         """
         Args:
@@ -206,6 +218,11 @@ class OfflineDataModule(L.LightningDataModule):
                 For choosing hyperparameters without ever reading a test task's return.
             goal_words: how descriptions say the goal: "paper" (0.1 m/s, 5 degrees, as the paper) or
                 "fine" (0.01 m/s, 1 degree: no two tasks share an intent). Test descriptions follow.
+            text_variety: the share of trajectory draws whose segments read a sentence of the
+                phrasing grammar (:mod:`tgdt.tasks.phrasing`) instead of the paper's template
+                (0: the template only, the paper's setting).
+            text_variants: grammar sentences per trajectory (drawn once, seeded, and cached by the
+                frozen text encoder with the templated descriptions).
         """
         super().__init__()
         _check_data_options(locals())  # every bad value in one line, before any data is read or collected
@@ -314,11 +331,29 @@ class OfflineDataModule(L.LightningDataModule):
         return DataLoader(self._stream(), batch_size=self.hparams.batch_size, num_workers=self.hparams.num_workers)
 
     def _stream(self) -> SegmentStream:
+        variety = self.hparams.get("text_variety", 0.0)
         return SegmentStream(self.train_episodes, self.hparams.context_length, self.state_mean, self.state_std,
                              self.rtg_scale, self.hparams.quality, self.hparams.seed,
                              samples=self.hparams.steps_per_epoch * self.hparams.batch_size,
                              segments_per_trajectory=self.hparams.segments_per_trajectory,
-                             negative_gap=self.hparams.negative_gap)
+                             negative_gap=self.hparams.negative_gap,
+                             variants=self.text_variants() if variety > 0 else None, text_variety=variety)
+
+    def text_variants(self) -> dict[int, list[list[str]]]:
+        """Each training trajectory's grammar sentences: ``text_variants`` of them, seeded by (seed, task, index)."""
+        cached = getattr(self, "_variants", None)
+        if cached is None or cached[0] is not self.train_episodes:  # (re)drawn for these episodes
+            from tgdt.tasks import TaskStats
+            from tgdt.tasks.phrasing import varied_description
+
+            n = self.hparams.get("text_variants", 4)
+            self._variants = self.train_episodes, {
+                task: [[varied_description(self.suite, task, TaskStats(**self.train_stats[task]), e.episode_return,
+                                           np.random.default_rng([self.hparams.seed, task, i, v])) for v in range(n)]
+                       for i, e in enumerate(episodes)]
+                for task, episodes in self.train_episodes.items()
+            }
+        return self._variants[1]
 
     def descriptions(self) -> list[str]:
         """Every distinct text training reads: the descriptions, and TBM's moved-return negatives.
@@ -326,6 +361,8 @@ class OfflineDataModule(L.LightningDataModule):
         A frozen text encoder caches them up front, once, instead of a few per step.
         """
         own = {e.meta["description"] for eps in self.train_episodes.values() for e in eps}
+        if self.hparams.get("text_variety", 0.0) > 0:
+            own |= {x for per_task in self.text_variants().values() for per_episode in per_task for x in per_episode}
         return sorted(own | set(self._stream().negative_descriptions()))
 
     def val_dataloader(self) -> DataLoader:
@@ -447,6 +484,12 @@ def _check_data_options(options: dict) -> None:
     val = options["val_tasks"]
     if val is not None and not (isinstance(val, (list, tuple)) and val and all(integer(t) for t in val)):
         raise ValueError(f"val_tasks must be null or a non-empty list of training task ids, got {val!r}")
+    variety = options.get("text_variety", 0.0)
+    if not (isinstance(variety, numbers.Real) and not isinstance(variety, bool) and 0 <= variety <= 1):
+        raise ValueError(f"text_variety must be a share in [0, 1] (0: the paper's template only), got {variety!r}")
+    n = options.get("text_variants", 4)
+    if not (integer(n) and n > 0):
+        raise ValueError(f"text_variants must be a positive integer, got {n!r}")
     if not isinstance(options["collect_missing"], bool):
         raise ValueError(f"collect_missing must be true or false, got {options['collect_missing']!r}")
     if options["data_root"]:

@@ -1,0 +1,87 @@
+"""The phrasing grammar (tgdt.tasks.phrasing), text variety in training, and the held-out phrasings."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from tgdt.tasks import TaskStats, load_suite
+from tgdt.tasks.phrasing import varied_description
+
+HELD_OUT = Path(__file__).parent / "data" / "free_form.yaml"
+BENCHMARKS = ("cheetah_dir", "cheetah_vel", "ant_dir", "ml10", "ml45")
+
+
+def _samples(benchmark, task, n, seed=0):
+    suite, rng = load_suite(benchmark), np.random.default_rng(seed)
+    return [varied_description(suite, task, TaskStats(200, -28.0), -95.4 + i % 7, rng) for i in range(n)]
+
+
+def test_the_grammar_is_repeatable_and_varies_what_people_vary():
+    assert _samples("cheetah_vel", 23, 20, seed=3) == _samples("cheetah_vel", 23, 20, seed=3)
+    texts = _samples("cheetah_vel", 23, 600)
+    for unit in ("1.8 m/s", "1.80 m/s", "1.8 metres per second", "1.8 meters per second", "6.5 km/h",
+                 "one point eight metres per second"):
+        assert any(unit in t for t in texts), unit
+    assert any("return" not in t and "score" not in t for t in texts)  # no return clause at all
+    assert any(t.startswith(("This trajectory", "Aim for", "The return", "Target return", "Good runs", "The robot", "You control",
+                             "This uses", "Episodes", "An episode", "It runs", "The expected", "Typical")) for t in texts)
+    assert len(set(texts)) > 300
+    ant = _samples("ant_dir", 23, 300)  # 51.8 degrees -> "50 degrees" at the paper's rounding
+    assert any("50 degrees" in t for t in ant) and any("50°" in t for t in ant)
+    suite = load_suite("ant_dir")  # a task whose angle rounds to a compass point gets the compass word too
+    compass = next(t for t in suite.task_ids if round(np.degrees(suite.parameters[t]) / 5) * 5 % 45 == 0)
+    word = ["east", "north-east", "north", "north-west", "west", "south-west", "south", "south-east"][
+        round(np.degrees(suite.parameters[compass]) / 5) * 5 % 360 // 45]
+    assert any(f"the {word}" in t for t in _samples("ant_dir", compass, 300))
+    back = _samples("cheetah_dir", 1, 100)
+    assert all("forward" not in t and "ahead" not in t for t in back)
+
+
+def test_the_held_out_phrasings_cover_every_test_task_and_the_grammar_never_writes_one():
+    held = OmegaConf.to_container(OmegaConf.load(HELD_OUT))
+    generated = set()
+    for benchmark in BENCHMARKS:
+        suite = load_suite(benchmark)
+        assert set(held[benchmark]) == set(suite.test_tasks), benchmark
+        for task in suite.test_tasks:
+            assert len(held[benchmark][task]) >= 3
+            generated.update(_samples(benchmark, task, 2500, seed=task))
+    assert len(generated) > 10_000
+    sentences = {s for t in generated for s in t.split(". ")}
+    for benchmark, tasks in held.items():
+        for task, texts in tasks.items():
+            for text in texts:
+                assert text not in generated and text.rstrip(".") not in sentences, (benchmark, task, text)
+
+
+def test_text_variety_makes_whole_trajectory_draws_read_grammar_sentences(tiny_vel):
+    from tgdt.data.datamodule import CheetahVelDataModule
+
+    def stream(variety):
+        data = CheetahVelDataModule(quality="expert", context_length=5, batch_size=8, steps_per_epoch=4,
+                                    segments_per_trajectory=2, data_root=str(tiny_vel), collect_missing=False,
+                                    text_variety=variety, text_variants=3)
+        data.setup("fit")
+        return data, list(data._stream())
+
+    data, samples = stream(1.0)
+    variants = data.text_variants()
+    for a, b in zip(samples[::2], samples[1::2]):  # the two segments of one draw read the same sentence
+        assert a["description"] == b["description"]
+        assert a["description"] in variants[a["task"]][[e.episode_return for e in data.train_episodes[a["task"]]].index(a["episode_return"])]
+    assert set(data.descriptions()) >= {x for per_task in variants.values() for per in per_task for x in per}
+    template, samples = stream(0.0)
+    assert all(s["description"].startswith("This is the Cheetah-vel task") for s in samples)
+    _, mixed = stream(0.5)
+    share = np.mean([not s["description"].startswith("This is the") for s in mixed])
+    assert 0.1 < share < 0.9
+
+
+@pytest.mark.parametrize("value", [1.5, -0.1, "some"])
+def test_text_variety_refuses_a_share_outside_0_1(value):
+    from tgdt.data.datamodule import CheetahVelDataModule
+
+    with pytest.raises(ValueError, match=r"text_variety must be a share in \[0, 1\]"):
+        CheetahVelDataModule(text_variety=value, collect_missing=False)
