@@ -1,0 +1,154 @@
+"""Zero-shot from free-form text: templated vs held-out free-form descriptions, same checkpoint, same target.
+
+    python scripts/free_form_eval.py --runs runs/acceptance/cheetah_vel    # every finished seed of TG-DT
+    python scripts/free_form_eval.py --runs runs/acceptance/ant_dir --episodes 30
+
+For every seed's last checkpoint (``<runs>/full/seed<N>``): the test tasks' templated descriptions
+(as ``tgdt test``), then each held-out phrasing of ``tests/data/free_form.yaml`` (written apart from
+the training grammar, never trained on) with the same target return as the task's templated
+description; goal-following (achieved speed / heading against the goal) for both. The text-off
+control's return (``<runs>/text_off/seed<N>``'s final evaluation) measures how much of the
+templated gain free-form text keeps: ``gap = (templated - free-form) / (templated - text-off)``.
+Results merge into ``results/free_form.json`` (one entry per benchmark) and ``results/free_form.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+HELD_OUT = ROOT / "tests" / "data" / "free_form.yaml"
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--runs", required=True, help="<runs>/<benchmark>: full/seed<N> and text_off/seed<N> folders")
+    p.add_argument("--episodes", type=int, default=50, help="episodes per test task, for each kind of text")
+    p.add_argument("--out", default=str(ROOT / "results" / "free_form.json"))
+    args = p.parse_args()
+
+    from omegaconf import OmegaConf
+
+    from acceptance_report import config_target, evaluations, final_evaluation
+    from tgdt.data.datamodule import with_data_returns
+    from tgdt.evaluation import ZeroShotTask, aggregate, evaluate
+    from tgdt.model.lightning import TGDTModule
+    from tgdt.policy import TGDTPolicy
+    from tgdt.utils.io import write_text_atomic
+
+    runs = Path(args.runs)
+    benchmark = runs.name
+    held = OmegaConf.to_container(OmegaConf.load(HELD_OUT))[benchmark]
+    seeds = {}
+    for seed_dir in sorted((runs / "full").glob("seed*")):
+        ckpts = sorted(seed_dir.glob("version_*/checkpoints/last.ckpt"))
+        if not ckpts or not (seed_dir / "done.json").exists():
+            continue
+        module = TGDTModule.from_checkpoint(ckpts[-1])
+        module.evaluation_context = with_data_returns(module.evaluation_context)
+        module.hparams["zero_shot_target"] = config_target(benchmark)
+        suite, templated = module.evaluation_suite(), module.zero_shot_tasks()
+        base = module.zero_shot(episodes=args.episodes)
+        # each phrasing gets a share of the episodes; episode i of task j keeps the seed it has above
+        per_task = {}
+        for j, task in enumerate(templated):
+            phrasings = held[task.task]
+            parts, shares = [], np.array_split(np.arange(args.episodes), len(phrasings))
+            for text, share in zip(phrasings, shares):
+                r = evaluate(lambda texts, targets: TGDTPolicy(module, texts, targets), suite,
+                             [ZeroShotTask(task.task, text, task.target_return)], len(share),
+                             j * args.episodes + int(share[0]), max_envs=module.hparams.get("eval_max_envs"))
+                parts.append(r["tasks"][str(task.task)])
+            per_task[str(task.task)] = _merge(parts, phrasings)
+        free = aggregate(suite, per_task, args.episodes, 0)
+        text_off = None
+        off_dir = runs / "text_off" / seed_dir.name
+        if (off_dir / "done.json").exists():
+            final = final_evaluation(off_dir, evaluations(off_dir), config_target(benchmark))
+            text_off = final["mean_return"] if final else None
+        seeds[seed_dir.name] = {"templated": _summary(base), "free_form": _summary(free), "text_off": text_off,
+                                "checkpoint": str(ckpts[-1])}
+        s = seeds[seed_dir.name]
+        print(f"{benchmark} {seed_dir.name}: templated {s['templated']['mean_return']:.1f}, free-form "
+              f"{s['free_form']['mean_return']:.1f}, text-off {text_off}", flush=True)
+    entry = {"seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
+             "machine": f"{platform.machine()}, CPU"}
+    for kind in ("templated", "free_form"):
+        values = [s[kind]["mean_return"] for s in seeds.values()]
+        entry[kind] = {"mean": float(np.mean(values)), "std": float(np.std(values))}
+    offs = [s["text_off"] for s in seeds.values() if s["text_off"] is not None]
+    if len(offs) == len(seeds) and seeds:
+        gaps = [(s["templated"]["mean_return"] - s["free_form"]["mean_return"]) / (s["templated"]["mean_return"] - s["text_off"])
+                for s in seeds.values()]
+        entry["gap_relative_to_text_off"] = {"per_seed": gaps, "mean": float(np.mean(gaps))}
+    out = Path(args.out)
+    report = json.loads(out.read_text()) if out.exists() else {}
+    report[benchmark] = entry
+    write_text_atomic(out, json.dumps(report, indent=2) + "\n")
+    write_text_atomic(out.with_suffix(".md"), _table(report))
+    print(_table(report))
+
+
+def _merge(parts: list[dict], phrasings: list[str]) -> dict:
+    """One task's entry from its phrasings' entries (episodes pooled)."""
+    returns = [x for p in parts for x in p["returns"]]
+    entry = {"descriptions": phrasings, "target_return": parts[0]["target_return"], "mean_return": float(np.mean(returns)),
+             "std_return": float(np.std(returns)), "returns": returns,
+             "per_phrasing": [{"description": t, "mean_return": p["mean_return"]} for t, p in zip(phrasings, parts)]}
+    weights = np.array([len(p["returns"]) for p in parts], dtype=float)
+    for key in ("mean_velocity", "heading_error_deg", "speed_along_goal", "success_rate", "direction_agreement"):
+        if key in parts[0]:
+            entry[key] = float(np.average([p[key] for p in parts], weights=weights))
+    for key in ("goal_velocity", "goal_angle_deg", "goal_direction"):
+        if key in parts[0]:
+            entry[key] = parts[0][key]
+    if "goal_angle_deg" in parts[0]:
+        headings = np.radians([p["heading_deg"] for p in parts])
+        entry["heading_deg"] = float(np.degrees(np.arctan2(np.average(np.sin(headings), weights=weights),
+                                                           np.average(np.cos(headings), weights=weights))) % 360)
+    return entry
+
+
+def _summary(result: dict) -> dict:
+    out = {"mean_return": result["mean_return"], "per_task": {t: v["mean_return"] for t, v in result["tasks"].items()}}
+    for key in ("success_rate", "goal_following"):
+        if key in result:
+            out[key] = result[key]
+    return out
+
+
+def _table(report: dict) -> str:
+    lines = ["| benchmark | seeds | templated | free-form (held out) | text-off | gap / (templated - text-off) | goal following (templated / free-form) |",
+             "|---|---|---|---|---|---|---|"]
+    for benchmark, e in report.items():
+        seeds = list(e["seeds"].values())
+        offs = [s["text_off"] for s in seeds if s["text_off"] is not None]
+        gap = f"{e['gap_relative_to_text_off']['mean']:.0%}" if "gap_relative_to_text_off" in e else ""
+        follow = " / ".join(_follow(s[k].get("goal_following", {})) for k in ("templated", "free_form") for s in seeds[:1])
+        lines.append(f"| {benchmark} | {len(seeds)} | {e['templated']['mean']:.1f} +- {e['templated']['std']:.1f} "
+                     f"| {e['free_form']['mean']:.1f} +- {e['free_form']['std']:.1f} | "
+                     f"{np.mean(offs):.1f} | {gap} | {follow} ({list(e["seeds"])[0]}) |" if offs else
+                     f"| {benchmark} | {len(seeds)} | {e['templated']['mean']:.1f} | {e['free_form']['mean']:.1f} | | | |")
+    return "\n".join(lines) + "\n"
+
+
+def _follow(g: dict) -> str:
+    if "correlation" in g:
+        corr = "n/a" if g["correlation"] is None else f"{g['correlation']:.2f}"
+        return f"r {corr}, MAE {g['mean_absolute_error']:.2f} m/s"
+    if "mean_heading_error_deg" in g:
+        return f"heading error {g['mean_heading_error_deg']:.0f} deg"
+    if "direction_agreement" in g:
+        return f"direction {g['direction_agreement']:.0%}"
+    return ""
+
+
+if __name__ == "__main__":
+    main()
