@@ -134,7 +134,7 @@ def _table(report: dict) -> str:
         follow = " / ".join(_follow(s[k].get("goal_following", {})) for k in ("templated", "free_form") for s in seeds[:1])
         lines.append(f"| {benchmark} | {len(seeds)} | {e['templated']['mean']:.1f} +- {e['templated']['std']:.1f} "
                      f"| {e['free_form']['mean']:.1f} +- {e['free_form']['std']:.1f} | "
-                     f"{np.mean(offs):.1f} | {gap} | {follow} ({list(e["seeds"])[0]}) |" if offs else
+                     f"{np.mean(offs):.1f} | {gap} | {follow} ({list(e['seeds'])[0]}) |" if offs else
                      f"| {benchmark} | {len(seeds)} | {e['templated']['mean']:.1f} | {e['free_form']['mean']:.1f} | | | |")
     return "\n".join(lines) + "\n"
 
