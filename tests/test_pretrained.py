@@ -146,6 +146,7 @@ def test_zoo_commands_refuse_an_unknown_model_in_one_line(folder, tmp_path, monk
         assert f"'nope' is not a zoo model; zoo models: {NAME}" in err and len(err.splitlines()) == 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", zoo.model_names())
 def test_a_published_model_lands_within_its_cards_figures(name):
     """Re-evaluate each model of the shipped zoo briefly: 10 episodes of its first test task."""
