@@ -11,7 +11,6 @@ import json
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-START, END = "<!-- bench_report.py: start -->", "<!-- bench_report.py: end -->"
 
 
 def section(speed: dict, bf16: dict | None) -> str:
@@ -72,13 +71,9 @@ def main() -> None:
     if not args.readme:
         print(text)
         return
-    readme = REPO / "README.md"
-    content = readme.read_text()
-    if START not in content or END not in content:
-        raise SystemExit(f"README.md has no {START} ... {END} markers")
-    head, rest = content.split(START, 1)
-    _, tail = rest.split(END, 1)
-    readme.write_text(head + START + "\n" + text + "\n" + END + tail)
+    from tgdt.utils.io import fill_between_markers
+
+    fill_between_markers(REPO / "README.md", "bench_report.py", text)
 
 
 if __name__ == "__main__":

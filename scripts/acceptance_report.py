@@ -208,22 +208,11 @@ def main() -> None:
     print("\n".join(lines))
 
 
-README_MARKERS = ("<!-- acceptance_report.py: start -->", "<!-- acceptance_report.py: end -->")
-
-
 def write_into_readme(lines: list[str]) -> None:
     """Replace the table between README.md's markers (the README quotes no hand-copied figure)."""
-    from tgdt.utils.io import atomic_path
+    from tgdt.utils.io import fill_between_markers
 
-    readme = ROOT / "README.md"
-    text = readme.read_text()
-    start, end = README_MARKERS
-    if start not in text or end not in text:
-        raise SystemExit(f"README.md has no {start} ... {end} block to fill")
-    head, rest = text.split(start, 1)
-    _, tail = rest.split(end, 1)
-    with atomic_path(readme) as tmp:
-        tmp.write_text(head + start + "\n" + "\n".join(lines) + "\n" + end + tail)
+    fill_between_markers(ROOT / "README.md", "acceptance_report.py", "\n".join(lines))
 
 
 def plot_curves(curves: dict, report: dict, path: Path) -> None:

@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-README_MARKERS = ("<!-- adaptation_report.py: start -->", "<!-- adaptation_report.py: end -->")
 
 
 def main() -> None:
@@ -55,11 +54,9 @@ def main() -> None:
     write_text_atomic(out, json.dumps(report, indent=2) + "\n")
     write_text_atomic(out.with_suffix(".md"), "\n".join(lines) + "\n")
     if args.readme:
-        readme = ROOT / "README.md"
-        text = readme.read_text()
-        start, end = README_MARKERS
-        head, rest = text.split(start, 1)
-        write_text_atomic(readme, head + start + "\n" + "\n".join(lines) + "\n" + end + rest.split(end, 1)[1])
+        from tgdt.utils.io import fill_between_markers
+
+        fill_between_markers(ROOT / "README.md", "adaptation_report.py", "\n".join(lines))
     print("\n".join(lines))
 
 

@@ -15,7 +15,6 @@ so the script resumes. The fine-tuning settings (steps, lr) are the ones chosen 
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import sys
 import time

@@ -32,6 +32,7 @@ def main() -> None:
     p.add_argument("--runs", required=True, help="<runs>/<benchmark>: full/seed<N> and text_off/seed<N> folders")
     p.add_argument("--episodes", type=int, default=50, help="episodes per test task, for each kind of text")
     p.add_argument("--out", default=str(ROOT / "results" / "free_form.json"))
+    p.add_argument("--readme", action="store_true", help="also put the table into README.md, between its markers")
     args = p.parse_args()
 
     from omegaconf import OmegaConf
@@ -93,6 +94,10 @@ def main() -> None:
     report[benchmark] = entry
     write_text_atomic(out, json.dumps(report, indent=2) + "\n")
     write_text_atomic(out.with_suffix(".md"), _table(report))
+    if args.readme:
+        from tgdt.utils.io import fill_between_markers
+
+        fill_between_markers(ROOT / "README.md", "free_form_eval.py", _table(report))
     print(_table(report))
 
 

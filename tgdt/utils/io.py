@@ -52,3 +52,18 @@ def check_folder(path: str | os.PathLike, what: str, hint: str = "") -> Path:
                 raise ValueError(f"{what} {where}, not a folder" + (f"; {hint}" if hint else ""))
             break
     return path
+
+
+def fill_between_markers(path: str | os.PathLike, name: str, text: str) -> None:
+    """Replace what lies between ``<!-- name: start -->`` and ``<!-- name: end -->`` in ``path`` (atomically).
+
+    How the README carries generated tables: a script fills its block, no figure is copied by hand.
+    """
+    path = Path(path)
+    start, end = f"<!-- {name}: start -->", f"<!-- {name}: end -->"
+    content = path.read_text()
+    if start not in content or end not in content:
+        raise ValueError(f"{path} has no {start} ... {end} block to fill")
+    head, rest = content.split(start, 1)
+    _, tail = rest.split(end, 1)
+    write_text_atomic(path, head + start + "\n" + text.rstrip("\n") + "\n" + end + tail)
