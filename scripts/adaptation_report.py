@@ -83,13 +83,16 @@ def plot(benchmark: str, entry: dict, path: Path) -> None:
     except ImportError:
         print("matplotlib is not installed (pip install -e '.[plots]'): no figure")
         return
-    share = sorted((int(k.split("_")[1]), v) for k, v in entry.items() if k.startswith("share"))
+    # the untagged settings (tagged ones compare fine-tuning options: table only)
+    share = sorted(((int(k.split("_")[1]), v) for k, v in entry.items() if k.startswith("share") and k.count("_") == 1),
+                   key=lambda x: x[0])
     fig, ax = plt.subplots(figsize=(5, 3.5))
     if share:
         ks = [k for k, _ in share]
         ax.errorbar(ks, [v["mean"] for _, v in share], [v["std"] for _, v in share], marker="o", capsize=3,
                     label="data sharing (K = 0: zero-shot)")
-    for i, (k, v) in enumerate(sorted((k, v) for k, v in entry.items() if k.startswith("few-shot"))):
+    few = sorted((k for k in entry if k.startswith("few-shot") and k.count("_") == 1), key=_order)
+    for i, (k, v) in enumerate((k, entry[k]) for k in few):
         ax.axhline(v["mean"], color=f"C{i + 1}", linestyle="--", label=f"{_label(k)}: {v['mean']:.1f} +- {v['std']:.1f}")
     ax.set_xlabel("K (training trajectories shared)")
     ax.set_ylabel("mean test return")
