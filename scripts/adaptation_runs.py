@@ -35,6 +35,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=200)
     p.add_argument("--lr", type=float, default=1e-4)
     p.add_argument("--target", default="model", help="what an adapted copy asks for (tgdt adapt --target)")
+    p.add_argument("--quality", default=None, help="data the adaptation episodes come from (default: the model's)")
     p.add_argument("--tag", default="", help="suffix of the JSON names (for comparing fine-tuning settings)")
     args = p.parse_args()
 
@@ -65,7 +66,8 @@ def main() -> None:
                 start = time.perf_counter()
                 result = adapt(module, strategy, k=int(n) if strategy == "share" else 0,
                                episodes=int(n) if strategy == "few-shot" else 1, steps=args.steps, lr=args.lr,
-                               seed=seed, target=args.target if strategy == "few-shot" or n != "0" else "model")
+                               seed=seed, target=args.target if strategy == "few-shot" or n != "0" else "model",
+                               quality=args.quality)
                 result.update(checkpoint=str(ckpts[-1]), wall_s=round(time.perf_counter() - start, 1),
                               machine=f"{platform.machine()}, {torch.get_num_threads()} torch threads, CPU")
                 write_result(result, out)
