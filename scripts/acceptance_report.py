@@ -101,6 +101,18 @@ def config_target(benchmark: str) -> str:
     return model.get("zero_shot_target", "expert_mean")
 
 
+def load_with_config_target(ckpt):
+    """A run's checkpoint as its config evaluates it now: conf/<benchmark>.yaml's zero_shot_target, with
+    the training data's returns that target needs (read from the datasets for checkpoints older than them)."""
+    from tgdt.data.datamodule import with_data_returns
+    from tgdt.model.lightning import TGDTModule
+
+    module = TGDTModule.from_checkpoint(ckpt)
+    module.evaluation_context = with_data_returns(module.evaluation_context)
+    module.hparams["zero_shot_target"] = config_target(module.evaluation_context["benchmark"])
+    return module
+
+
 def final_evaluation(run: Path, evals: list[dict], target: str) -> dict | None:
     """The last step's evaluation with ``target``: the fit's own, or ``retarget_runs.py``'s of its last checkpoint."""
     last = evals[-1]

@@ -41,11 +41,9 @@ def main() -> None:
 
     import torch
 
-    from acceptance_report import config_target
+    from acceptance_report import load_with_config_target
     from tgdt.adaptation import adapt
-    from tgdt.data.datamodule import with_data_returns
     from tgdt.evaluation import write_result
-    from tgdt.model.lightning import TGDTModule
 
     for benchmark in args.benchmarks:
         for seed in args.seeds:
@@ -60,9 +58,7 @@ def main() -> None:
                 if out.exists():
                     continue
                 if module is None:
-                    module = TGDTModule.from_checkpoint(ckpts[-1])
-                    module.evaluation_context = with_data_returns(module.evaluation_context)
-                    module.hparams["zero_shot_target"] = config_target(benchmark)
+                    module = load_with_config_target(ckpts[-1])
                 start = time.perf_counter()
                 result = adapt(module, strategy, k=int(n) if strategy == "share" else 0,
                                episodes=int(n) if strategy == "few-shot" else 1, steps=args.steps, lr=args.lr,

@@ -37,10 +37,8 @@ def main() -> None:
 
     from omegaconf import OmegaConf
 
-    from acceptance_report import config_target, evaluations, final_evaluation
-    from tgdt.data.datamodule import with_data_returns
+    from acceptance_report import config_target, evaluations, final_evaluation, load_with_config_target
     from tgdt.evaluation import ZeroShotTask, aggregate, evaluate
-    from tgdt.model.lightning import TGDTModule
     from tgdt.policy import TGDTPolicy
     from tgdt.utils.io import write_text_atomic
 
@@ -52,9 +50,7 @@ def main() -> None:
         ckpts = sorted(seed_dir.glob("version_*/checkpoints/last.ckpt"))
         if not ckpts or not (seed_dir / "done.json").exists():
             continue
-        module = TGDTModule.from_checkpoint(ckpts[-1])
-        module.evaluation_context = with_data_returns(module.evaluation_context)
-        module.hparams["zero_shot_target"] = config_target(benchmark)
+        module = load_with_config_target(ckpts[-1])
         suite, templated = module.evaluation_suite(), module.zero_shot_tasks()
         base = module.zero_shot(episodes=args.episodes)
         # each phrasing gets a share of the episodes; episode i of task j keeps the seed it has above

@@ -41,6 +41,7 @@ def main() -> None:
         for name, entry in registry.get("models", {}).items():
             write_card(zoo / entry["folder"], name, entry)
             entry["files"]["README.md"] = sha256(zoo / entry["folder"] / "README.md")
+            entry["size_bytes"] = sum((zoo / entry["folder"] / f).stat().st_size for f in entry["files"])
         write_registry(zoo, registry)
         return
     if not args.runs:
@@ -51,19 +52,15 @@ def main() -> None:
 def publish(runs: Path, seed: int, zoo: Path) -> None:
     import torch
 
-    from acceptance_report import config_target, evaluations, final_evaluation
-    from tgdt.data.datamodule import with_data_returns
-    from tgdt.model.lightning import TGDTModule
+    from acceptance_report import config_target, evaluations, final_evaluation, load_with_config_target
 
     [ckpt] = sorted((runs / f"seed{seed}").glob("version_*/checkpoints/last.ckpt"))
-    module = TGDTModule.from_checkpoint(ckpt)
+    module = load_with_config_target(ckpt)  # what conf/<benchmark>.yaml evaluates with
     context = module.evaluation_context
     benchmark, quality = context["benchmark"], context.get("quality", "medium")
     if context.get("val_tasks"):
         raise SystemExit(f"{ckpt}: a val_tasks (tuning) checkpoint; publish runs trained on every training task")
     target = config_target(benchmark)
-    module.evaluation_context = context = with_data_returns(context)
-    module.hparams["zero_shot_target"] = target  # what conf/<benchmark>.yaml evaluates with
     # the figures: every seed's final evaluation with that target
     seeds = {}
     for seed_dir in sorted(runs.glob("seed*")):
@@ -107,11 +104,11 @@ def publish(runs: Path, seed: int, zoo: Path) -> None:
     }
     write_card(folder, name, entry)
     entry["files"] = {f: sha256(folder / f) for f in ("config.json", "model.safetensors", "README.md")}
+    entry["size_bytes"] = sum((folder / f).stat().st_size for f in entry["files"])
     registry = json.loads((zoo / "registry.json").read_text())
     registry.setdefault("models", {})[name] = entry
     write_registry(zoo, registry)
-    size = sum((folder / f).stat().st_size for f in entry["files"])
-    print(f"published {name} ({size / 1e6:.1f} MB) from {ckpt}: zero-shot {overall.mean():.1f} +- {overall.std():.1f} "
+    print(f"published {name} ({entry['size_bytes'] / 1e6:.1f} MB) from {ckpt}: zero-shot {overall.mean():.1f} +- {overall.std():.1f} "
           f"over seeds {sorted(seeds)}; seed {seed}: {seeds[seed]['mean_return']:.1f}")
 
 
@@ -137,7 +134,7 @@ def write_card(folder: Path, name: str, entry: dict) -> None:
     rows = "\n".join(
         f"| {t} | {v['mean']:.1f} +- {v['std']:.1f} | {v['published_seed']:.1f} +- {v['published_seed_episode_std']:.1f}"
         + (f" ({v['success_rate']:.0%})" if "success_rate" in v else "") + " |"
-        for t, v in z["per_task"].items())
+        for t, v in sorted(z["per_task"].items(), key=lambda kv: int(kv[0])))
     hp = entry["hyperparameters"]
     hp_text = ", ".join(f"{k}={hp[k]}" for k in ("width", "layers", "heads", "dropout", "context_length", "lr",
                                                   "weight_decay", "warmup_steps", "tbm_anchors", "zero_shot_target") if k in hp)

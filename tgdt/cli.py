@@ -316,12 +316,14 @@ def _run_zoo_download(args: argparse.Namespace) -> int:
 
 
 def _run_zoo_push(args: argparse.Namespace) -> int:
+    import os
+
     from huggingface_hub import HfApi
 
     from tgdt import zoo
 
     folder = zoo.resolve_model(args.name)
-    api = HfApi(endpoint=__import__("os").environ.get("HF_ENDPOINT"))
+    api = HfApi(endpoint=os.environ.get("HF_ENDPOINT"))
     api.create_repo(args.repo_id, private=args.private, exist_ok=True)
     info = api.upload_folder(repo_id=args.repo_id, folder_path=str(folder), commit_message=f"tgdt zoo: {args.name}")
     print(f"pushed {args.name} to {info}")

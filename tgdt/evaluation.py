@@ -60,11 +60,11 @@ def zero_shot_tasks(
         missing = sorted(set(train_stats) - set(target_returns))
         if missing:
             raise ValueError(f"no target return for training task(s) {missing} of {suite.name}")
+        targets = {u: TaskStats(train_stats[u].episode_length, float(target_returns[u])) for u in train_stats}
     out = []
     for t in tasks:
         d = describe_test_task(suite, t, train_stats)
         if target_returns is not None:
-            targets = {u: TaskStats(train_stats[u].episode_length, float(target_returns[u])) for u in train_stats}
             d = dataclasses.replace(d, trajectory_return=infer_task_stats(suite, t, targets).expected_return)
         out.append(ZeroShotTask(t, d.text, d.trajectory_return))
     return out

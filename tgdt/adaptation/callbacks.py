@@ -55,6 +55,7 @@ class DecoderFinetuning(BaseFinetuning):
             raise ValueError(f"lr must be a number in (0, 1), got {lr!r}")
         self.task, self.steps, self.lr, self.warmup_steps = task, steps, float(lr), warmup_steps
         self.chosen: list[dict] = []  # what the data was: filled at setup, reported by adapt()
+        self._target_return: float | None = None  # set at setup unless target is "model"
         self._start = 0
 
     # ---- what to train on --------------------------------------------------------------------
@@ -91,7 +92,7 @@ class DecoderFinetuning(BaseFinetuning):
         self.make_trainable([getattr(pl_module.model, name) for name in DECODER])
         pl_module.finetuning = {"strategy": self.strategy, "task": self.task, "steps": self.steps, "lr": self.lr,
                                 "warmup_steps": self.warmup_steps, "trained": list(DECODER), "target": self.target,
-                                "target_return": getattr(self, "_target_return", None)}
+                                "target_return": self._target_return}
 
     def finetune_function(self, pl_module, epoch: int, optimizer) -> None:
         pass  # nothing is unfrozen later
@@ -147,13 +148,13 @@ class DataSharing(DecoderFinetuning):
         self.k = k
 
     def episodes(self, datamodule, pl_module) -> list:
+        from tgdt.model.checks import text_cache_dir
         from tgdt.retrieval import nearest_trajectories
         from tgdt.tasks import TaskStats, describe_trajectory, infer_task_stats
 
-        from tgdt.model.checks import text_cache_dir
-
         query = self._test_description(pl_module).description
-        # the set training cached on disk (same data module, same texts): read, not re-encoded
+        # the set training cached on disk (same data module, same texts): read, not re-encoded; a
+        # no-op when the cache is already in memory (adapt() shares one across its copies)
         pl_module.text_encoder.precompute(datamodule.descriptions(), cache_dir=text_cache_dir())
         nearest = nearest_trajectories(pl_module, query, datamodule.train_episodes, self.k)
         train_stats = {int(t): TaskStats(**s) for t, s in pl_module.evaluation_context["train_stats"].items()}

@@ -82,7 +82,10 @@ def adapt(
                     else FewShotFinetune(task.task, episodes, steps, lr, quality=quality, target=target))
         data = copy.copy(base)
         data.train_episodes = dict(base.train_episodes)  # the callback replaces the copy's, not base's
-        adapted = copy.deepcopy(module)  # the pretrained weights are never changed in place
+        # the pretrained weights are never changed in place; the frozen text encoder's cache (token
+        # states of texts: the same for every copy) is shared, not copied or re-read per task
+        cache = module.text_encoder._cache
+        adapted = copy.deepcopy(module, {id(cache): cache})
         torch.manual_seed(seed)
         trainer = L.Trainer(max_steps=steps, limit_val_batches=0, num_sanity_val_steps=0, logger=False,
                             enable_checkpointing=False, enable_progress_bar=progress, enable_model_summary=False,

@@ -35,7 +35,7 @@ def inference_state_dict(module) -> dict[str, torch.Tensor]:
     for name, tensor in module.state_dict(keep_vars=False).items():
         if name.startswith(TRAINING_STATE) or (module.text_encoder.frozen and name.startswith(FROZEN_TEXT)):
             continue
-        key = (tensor.untyped_storage().data_ptr(), tensor.storage_offset(), tuple(tensor.shape))
+        key = _storage_key(tensor)
         if key in seen:  # an alias of a stored tensor (a shared module)
             continue
         seen.add(key)
@@ -104,6 +104,10 @@ def _aliases(module) -> dict[str, list[str]]:
     """Every state-dict name -> all names of the same tensor (shared modules)."""
     groups: dict[tuple, list[str]] = {}
     for name, tensor in module.state_dict(keep_vars=True).items():
-        key = (tensor.untyped_storage().data_ptr(), tensor.storage_offset(), tuple(tensor.shape))
-        groups.setdefault(key, []).append(name)
+        groups.setdefault(_storage_key(tensor), []).append(name)
     return {name: names for names in groups.values() for name in names}
+
+
+def _storage_key(tensor: torch.Tensor) -> tuple:
+    """Equal for the names of one shared tensor."""
+    return tensor.untyped_storage().data_ptr(), tensor.storage_offset(), tuple(tensor.shape)

@@ -194,11 +194,7 @@ class TGDTModule(
             if context is not None:
                 self.evaluation_context = context
         if self.evaluation_context is not None:  # eval_tasks outside the test tasks: refused now, not after training
-            from tgdt.tasks import load_suite
-
-            benchmark = self.evaluation_context["benchmark"]
-            test_tasks = self.evaluation_context.get("val_tasks") or load_suite(benchmark).test_tasks
-            check_eval_tasks(self.hparams.eval_tasks, test_tasks, benchmark)
+            check_eval_tasks(self.hparams.eval_tasks, self.evaluation_suite().test_tasks, self.evaluation_context["benchmark"])
 
     def on_fit_start(self) -> None:
         datamodule = getattr(self.trainer, "datamodule", None)
@@ -372,6 +368,7 @@ class TGDTModule(
     @classmethod
     def _from_pretrained(cls, *, model_id, revision=None, cache_dir=None, force_download=False, local_files_only=False,
                          token=None, map_location="cpu", strict=True, **model_kwargs) -> TGDTModule:
+        # ``strict`` is the mixin's; tgdt always loads strictly (tgdt.model.hub.load)
         from tgdt.model import hub
 
         folder = Path(model_id)
