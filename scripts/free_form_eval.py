@@ -2,14 +2,17 @@
 
     python scripts/free_form_eval.py --runs runs/acceptance/cheetah_vel    # every finished seed of TG-DT
     python scripts/free_form_eval.py --runs runs/acceptance/ant_dir --episodes 30
+    python scripts/free_form_eval.py --runs runs/variety/cheetah_vel --text_off runs/acceptance/cheetah_vel/text_off
 
 For every seed's last checkpoint (``<runs>/full/seed<N>``): the test tasks' templated descriptions
 (as ``tgdt test``), then each held-out phrasing of ``tests/data/free_form.yaml`` (written apart from
 the training grammar, never trained on) with the same target return as the task's templated
 description; goal-following (achieved speed / heading against the goal) for both. The text-off
-control's return (``<runs>/text_off/seed<N>``'s final evaluation) measures how much of the
+control's return (``<runs>/text_off/seed<N>``'s final evaluation, or ``--text_off``'s: the control reads
+no text, so one trained without text variety serves) measures how much of the
 templated gain free-form text keeps: ``gap = (templated - free-form) / (templated - text-off)``.
-Results merge into ``results/free_form.json`` (one entry per benchmark) and ``results/free_form.md``.
+Results merge into ``results/free_form.json`` (one entry per benchmark and training ``text_variety``)
+and ``results/free_form.md``.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ HELD_OUT = ROOT / "tests" / "data" / "free_form.yaml"
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", required=True, help="<runs>/<benchmark>: full/seed<N> and text_off/seed<N> folders")
+    p.add_argument("--text_off", default=None, help="the text-off control's seed<N> folders (default: <runs>/text_off)")
     p.add_argument("--episodes", type=int, default=50, help="episodes per test task, for each kind of text")
     p.add_argument("--out", default=str(ROOT / "results" / "free_form.json"))
     p.add_argument("--readme", action="store_true", help="also put the table into README.md, between its markers")
@@ -45,12 +49,15 @@ def main() -> None:
     runs = Path(args.runs)
     benchmark = runs.name
     held = OmegaConf.to_container(OmegaConf.load(HELD_OUT))[benchmark]
-    seeds = {}
+    off_root = Path(args.text_off) if args.text_off else runs / "text_off"
+    seeds, varieties = {}, set()
     for seed_dir in sorted((runs / "full").glob("seed*")):
         ckpts = sorted(seed_dir.glob("version_*/checkpoints/last.ckpt"))
         if not ckpts or not (seed_dir / "done.json").exists():
             continue
         module = load_with_config_target(ckpts[-1])
+        config = OmegaConf.load(ckpts[-1].parents[1] / "config.yaml")
+        varieties.add(float(OmegaConf.select(config, "data.init_args.text_variety", default=0.0) or 0.0))
         suite, templated = module.evaluation_suite(), module.zero_shot_tasks()
         base = module.zero_shot(episodes=args.episodes)
         # each phrasing gets a share of the episodes; episode i of task j keeps the seed it has above
@@ -66,7 +73,7 @@ def main() -> None:
             per_task[str(task.task)] = _merge(parts, phrasings)
         free = aggregate(suite, per_task, args.episodes, 0)
         text_off = None
-        off_dir = runs / "text_off" / seed_dir.name
+        off_dir = off_root / seed_dir.name
         if (off_dir / "done.json").exists():
             final = final_evaluation(off_dir, evaluations(off_dir), config_target(benchmark))
             text_off = final["mean_return"] if final else None
@@ -75,7 +82,10 @@ def main() -> None:
         s = seeds[seed_dir.name]
         print(f"{benchmark} {seed_dir.name}: templated {s['templated']['mean_return']:.1f}, free-form "
               f"{s['free_form']['mean_return']:.1f}, text-off {text_off}", flush=True)
-    entry = {"seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
+    if len(varieties) > 1:
+        sys.exit(f"{runs}: its seeds were trained with different text_variety ({sorted(varieties)}); give one setting's runs")
+    variety = varieties.pop() if varieties else 0.0
+    entry = {"benchmark": benchmark, "text_variety": variety, "seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
              "machine": f"{platform.machine()}, CPU"}
     for kind in ("templated", "free_form"):
         values = [s[kind]["mean_return"] for s in seeds.values()]
@@ -87,7 +97,7 @@ def main() -> None:
         entry["gap_relative_to_text_off"] = {"per_seed": gaps, "mean": float(np.mean(gaps))}
     out = Path(args.out)
     report = json.loads(out.read_text()) if out.exists() else {}
-    report[benchmark] = entry
+    report[benchmark if variety == 0 else f"{benchmark}, text_variety {variety:g}"] = entry
     write_text_atomic(out, json.dumps(report, indent=2) + "\n")
     write_text_atomic(out.with_suffix(".md"), _table(report))
     if args.readme:
@@ -126,28 +136,30 @@ def _summary(result: dict) -> dict:
 
 
 def _table(report: dict) -> str:
-    lines = ["| benchmark | seeds | templated | free-form (held out) | text-off | gap / (templated - text-off) | goal following (templated / free-form) |",
-             "|---|---|---|---|---|---|---|"]
-    for benchmark, e in report.items():
+    lines = ["| benchmark | seeds | templated | free-form (held out) | text-off | gap / (templated - text-off) "
+             "| goal following, templated / free-form (mean of seeds) |", "|---|---|---|---|---|---|---|"]
+    for name, e in report.items():
         seeds = list(e["seeds"].values())
         offs = [s["text_off"] for s in seeds if s["text_off"] is not None]
         gap = f"{e['gap_relative_to_text_off']['mean']:.0%}" if "gap_relative_to_text_off" in e else ""
-        follow = " / ".join(_follow(s[k].get("goal_following", {})) for k in ("templated", "free_form") for s in seeds[:1])
-        lines.append(f"| {benchmark} | {len(seeds)} | {e['templated']['mean']:.1f} +- {e['templated']['std']:.1f} "
-                     f"| {e['free_form']['mean']:.1f} +- {e['free_form']['std']:.1f} | "
-                     f"{np.mean(offs):.1f} | {gap} | {follow} ({list(e['seeds'])[0]}) |" if offs else
-                     f"| {benchmark} | {len(seeds)} | {e['templated']['mean']:.1f} | {e['free_form']['mean']:.1f} | | | |")
+        follow = " / ".join(_follow([s[k].get("goal_following", {}) for s in seeds]) for k in ("templated", "free_form"))
+        off = f"{np.mean(offs):.1f}" if offs else ""
+        lines.append(f"| {name} | {len(seeds)} | {e['templated']['mean']:.1f} +- {e['templated']['std']:.1f} "
+                     f"| {e['free_form']['mean']:.1f} +- {e['free_form']['std']:.1f} | {off} | {gap} | {follow} |")
     return "\n".join(lines) + "\n"
 
 
-def _follow(g: dict) -> str:
+def _follow(per_seed: list[dict]) -> str:
+    """Goal following averaged over seeds (a seed whose correlation is undefined is left out of r)."""
+    g = per_seed[0] if per_seed else {}
     if "correlation" in g:
-        corr = "n/a" if g["correlation"] is None else f"{g['correlation']:.2f}"
-        return f"r {corr}, MAE {g['mean_absolute_error']:.2f} m/s"
+        corrs = [x["correlation"] for x in per_seed if x.get("correlation") is not None]
+        corr = f"{np.mean(corrs):.2f}" if corrs else "n/a"
+        return f"r {corr}, MAE {np.mean([x['mean_absolute_error'] for x in per_seed]):.2f} m/s"
     if "mean_heading_error_deg" in g:
-        return f"heading error {g['mean_heading_error_deg']:.0f} deg"
+        return f"heading error {np.mean([x['mean_heading_error_deg'] for x in per_seed]):.0f} deg"
     if "direction_agreement" in g:
-        return f"direction {g['direction_agreement']:.0%}"
+        return f"direction {np.mean([x['direction_agreement'] for x in per_seed]):.0%}"
     return ""
 
 

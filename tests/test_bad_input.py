@@ -138,7 +138,7 @@ def _fit_argv(tmp_path, *options):
         (["--data.init_args.val_tasks", "[2]"], "val_tasks must be training tasks of 'cheetah_vel'; got [2]"),
         (["--data.init_args.val_tasks", "[99]"], "task 99 is not in benchmark 'cheetah_vel'"),
         (["--model.width", "abc"], 'Parser key "model.width": Expected a <class \'int\'>. Got value: abc'),
-        (["--model.bogus", "1"], "unrecognized arguments: --model.bogus 1"),
+        (["--model.bogus", "1"], "Parser key \"model\": Option 'bogus' is not accepted"),
         (["--trainer.max_steps", "-5"], "`max_steps` must be a non-negative integer or -1 (infinite steps). You passed in -5."),
     ],
     ids=lambda x: " ".join(x) if isinstance(x, list) else None,

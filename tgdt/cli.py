@@ -7,6 +7,7 @@
     tgdt test --ckpt_path last.ckpt             # zero-shot evaluation of a checkpoint on its own
     tgdt adapt --ckpt_path last.ckpt --strategy share --k 2        # data sharing, then zero-shot
     tgdt adapt --ckpt_path last.ckpt --strategy few-shot --episodes 5   # few-shot fine-tuning
+    tgdt plot embeddings --ckpt_path last.ckpt --output fig.png   # the text-behaviour space (t-SNE)
 
 Each subcommand imports what it needs when it runs, so ``tgdt --help`` stays fast.
 """
@@ -79,8 +80,9 @@ def _build_parser() -> argparse.ArgumentParser:
     test.add_argument("--episodes", type=int, default=None, help="episodes per test task (default: the model's eval_episodes, 50)")
     test.add_argument("--tasks", type=int, nargs="+", default=None, help="test tasks to evaluate (default: all)")
     test.add_argument("--seed", type=int, default=0, help="episode i of the evaluation resets with seed + i")
-    test.add_argument("--target", default=None, choices=("expert_mean", "data_mean", "data_q75", "data_q90", "data_max"),
-                      help="the return an episode asks for (default: the model's zero_shot_target)")
+    test.add_argument("--target", default=None, type=_target,
+                      help="the return an episode asks for: expert_mean, data_mean, data_q75, data_q90, data_max, "
+                           "or a number for every task (default: the model's zero_shot_target)")
     test.add_argument("--output", default=None, help="JSON file for the results (default: beside the checkpoint)")
     test.add_argument("--device", default="cpu", help="torch device to run the model on")
     test.set_defaults(run=_run_test)
@@ -123,6 +125,17 @@ def _build_parser() -> argparse.ArgumentParser:
     push.add_argument("--repo-id", required=True, help="Hub repo to push to, e.g. you/tgdt-cheetah_vel-medium")
     push.add_argument("--private", action="store_true")
     push.set_defaults(run=_run_zoo_push)
+
+    plot = commands.add_parser("plot", help="figures of a trained TG-DT")
+    plot_commands = plot.add_subparsers(dest="plot_command", metavar="FIGURE", required=True)
+    embeddings = plot_commands.add_parser(
+        "embeddings", help="t-SNE of text and behaviour features by task, and matched / mismatched similarities")
+    _add_model_arguments(embeddings)
+    embeddings.add_argument("--output", default=None, help="the PNG to write (default: beside the checkpoint, .embeddings.png)")
+    embeddings.add_argument("--segments", type=int, default=20, help="behaviour segments per training task")
+    embeddings.add_argument("--seed", type=int, default=0, help="which segments are drawn, and t-SNE's seed")
+    embeddings.add_argument("--device", default="cpu")
+    embeddings.set_defaults(run=_run_plot_embeddings)
 
     behaviour = commands.add_parser("behaviour", help="train the behaviour policies that collect the offline data")
     behaviour_commands = behaviour.add_subparsers(dest="behaviour_command", metavar="ACTION", required=True)
@@ -192,6 +205,21 @@ def _checkpoint_only_test(argv: list[str]) -> bool:
     return argv[0] == "test" and not any(a == "--config" or a.startswith("--config=") for a in argv)
 
 
+def _target(value: str):
+    """--target: a zero-shot target's name, or a return (a number)."""
+    from tgdt.model.checks import ZERO_SHOT_TARGETS
+
+    if value in ZERO_SHOT_TARGETS:
+        return value
+    try:
+        number = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number or one of {', '.join(ZERO_SHOT_TARGETS)}, got {value!r}") from None
+    if number != number or number in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"must be finite, got {value!r}")
+    return number
+
+
 def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     which = parser.add_mutually_exclusive_group(required=True)
     which.add_argument("--ckpt_path", help="a TG-DT checkpoint (tgdt fit writes last.ckpt)")
@@ -210,11 +238,13 @@ def _model_source(args: argparse.Namespace, suffix: str):
 
 
 def _load_model(args: argparse.Namespace):
-    """The module of --ckpt_path (a Lightning checkpoint) or --model (zoo:NAME, a pretrained folder or a Hub id)."""
+    """The module of --ckpt_path (a Lightning checkpoint of TG-DT or a baseline) or --model (zoo:NAME,
+    a pretrained folder or a Hub id)."""
     from tgdt.model.lightning import TGDTModule
+    from tgdt.model.zero_shot import ZeroShotModule
 
     if args.ckpt_path:
-        return TGDTModule.from_checkpoint(args.ckpt_path, device=args.device)
+        return ZeroShotModule.from_checkpoint(args.ckpt_path, device=args.device)
     name = args.model
     if name.startswith("zoo:"):
         from tgdt import zoo
@@ -268,6 +298,10 @@ def _run_adapt(args: argparse.Namespace) -> int:
         raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
     check_folder(output.parent, f"the folder of --output {output}")
     module = _load_model(args)
+    from tgdt.model.lightning import TGDTModule
+
+    if not isinstance(module, TGDTModule):
+        raise ValueError(f"{source} holds a {type(module).__name__}; tgdt adapt fine-tunes TG-DT checkpoints only")
     result = adapt(module, args.strategy, args.tasks, k=args.k, episodes=args.episodes, steps=args.steps, lr=args.lr,
                    batch_size=args.batch_size, seed=args.seed, eval_episodes=args.eval_episodes,
                    eval_seed=args.eval_seed, quality=args.quality, target=args.target,
@@ -275,6 +309,37 @@ def _run_adapt(args: argparse.Namespace) -> int:
     result["checkpoint" if args.ckpt_path else "model"] = source
     print(f"adapted ({args.strategy}, {what}, {args.steps} steps at lr {args.lr}) then " + format_result(result))
     print(f"written to {write_result(result, output)}")
+    return 0
+
+
+def _run_plot_embeddings(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from tgdt.embeddings import alignment_features, plot_embeddings
+    from tgdt.model.lightning import TGDTModule
+    from tgdt.utils.io import check_folder, write_text_atomic
+
+    if args.segments < 1:
+        raise ValueError(f"--segments must be positive, got {args.segments}")
+    source, default_output = _model_source(args, ".embeddings.png")
+    output = Path(args.output) if args.output else default_output
+    if output.suffix != ".png":
+        raise ValueError(f"--output {output} must be a .png file")
+    check_folder(output.parent, f"the folder of --output {output}")
+    module = _load_model(args)
+    if not isinstance(module, TGDTModule):
+        raise ValueError(f"{source} holds a {type(module).__name__}; only TG-DT has a text-behaviour space")
+    features = alignment_features(module, args.segments, args.seed)
+    plot_embeddings(features, output, args.seed)
+    summary = {"benchmark": features["benchmark"], "source": source, "segments_per_task": args.segments, "seed": args.seed}
+    for key in ("matched_cosine", "mismatched_cosine"):
+        values = features[key]
+        summary[key] = {"mean": float(values.mean()), "std": float(values.std())} if len(values) else None
+    write_text_atomic(output.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
+    print(f"written to {output} (and {output.with_suffix('.json').name}): matched cosine "
+          f"{summary['matched_cosine']['mean']:.2f}" + (f", mismatched {summary['mismatched_cosine']['mean']:.2f}"
+                                                         if summary["mismatched_cosine"] else ""))
     return 0
 
 

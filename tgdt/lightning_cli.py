@@ -1,7 +1,9 @@
 """``tgdt fit | validate | test --config conf/<benchmark>.yaml``: Lightning's CLI over TG-DT.
 
 The model's input sizes and context length come from the data module (linked at instantiation),
-so a config names the data module and the model's own options only. ``--print_config`` shows the
+so a config names the data module and the model's own options only. The model is TG-DT unless the
+config (or ``--model.class_path``) names another tgdt model, e.g. a baseline of :mod:`tgdt.baselines`
+(``conf/baselines/``); every one takes ``state_dim``, ``act_dim`` and ``context_length``. ``--print_config`` shows the
 full resolved config; any key can be overridden (``--trainer.max_steps 100``); ``--ckpt_path``
 resumes a fit or picks the checkpoint to validate / test. ``tgdt test --ckpt_path X`` without a
 config evaluates a checkpoint on its own (see :func:`tgdt.cli`).
@@ -20,7 +22,7 @@ from lightning.pytorch.cli import LightningCLI
 
 from tgdt.data.datamodule import OfflineDataModule
 from tgdt.model.checks import check_checkpoint, check_eval_tasks, text_cache_dir
-from tgdt.model.lightning import TGDTModule
+from tgdt.model.zero_shot import ZeroShotModule
 
 # what a refused run may have written into a run folder it created: removed with the folder
 _RUN_FOLDER_LEFTOVERS = {"config.yaml", "hparams.yaml"}
@@ -29,7 +31,9 @@ _RUN_FOLDER_LEFTOVERS = {"config.yaml", "hparams.yaml"}
 class TGDTCLI(LightningCLI):
     def add_arguments_to_parser(self, parser) -> None:
         for name in ("state_dim", "act_dim", "context_length"):
-            parser.link_arguments(f"data.{name}", f"model.{name}", apply_on="instantiate")
+            parser.link_arguments(f"data.{name}", f"model.init_args.{name}", apply_on="instantiate")
+        # a config whose model names no class_path (every conf/<benchmark>.yaml) configures TG-DT
+        parser.set_defaults({"model": {"class_path": "tgdt.model.lightning.TGDTModule"}})
 
     def _parse_ckpt_path(self) -> None:
         ckpt_path = self.config[self.config.subcommand].get("ckpt_path") if self.config.get("subcommand") else None
@@ -49,7 +53,7 @@ class TGDTCLI(LightningCLI):
 
     def instantiate_trainer(self, **kwargs):
         # refused before the Trainer starts (and reports its devices), before any data is read or collected
-        if isinstance(self.model, TGDTModule) and hasattr(self.datamodule, "suite"):
+        if isinstance(self.model, ZeroShotModule) and hasattr(self.datamodule, "suite"):
             check_eval_tasks(self.model.hparams.eval_tasks, self.datamodule.suite.test_tasks, self.datamodule.benchmark)
         if self.subcommand == "fit":
             text_cache_dir()
@@ -94,8 +98,9 @@ def run(argv: Sequence[str]) -> None:
         warnings.filterwarnings("ignore", message="LightningCLI's args parameter")
         try:
             TGDTCLI(
-                TGDTModule,
+                ZeroShotModule,
                 OfflineDataModule,
+                subclass_mode_model=True,
                 subclass_mode_data=True,
                 args=list(argv),
                 seed_everything_default=0,
@@ -109,8 +114,22 @@ def run(argv: Sequence[str]) -> None:
 
 
 def _joined(err: Exception) -> str:
-    """A multi-line report as one line: its first line, and the second when the first only names the key."""
+    """A multi-line report as one line: its first line, and the second when the first only names the key.
+
+    An error inside the model's or data module's options (subclass mode) names the nested key:
+    'Parser key "model.weight_tbc": Expected a <class 'float'>. Got value: nan', not jsonargparse's
+    'Does not validate against any of the Union subtypes'.
+    """
+    import re
+
     lines = [line.strip().removeprefix("- ") for line in str(err).splitlines() if line.strip()]
     if not lines:
         return type(err).__name__
+    outer = re.match(r'Parser key "([^"]+)":$', lines[0])
+    problem = next((i for i, line in enumerate(lines) if line.startswith("Problem with given class_path")), None)
+    if outer and problem is not None and problem + 1 < len(lines):
+        inner = re.match(r'Parser key "([^"]+)":$', lines[problem + 1])
+        if inner and problem + 2 < len(lines):
+            return f'Parser key "{outer.group(1)}.{inner.group(1)}": {lines[problem + 2]}'
+        return f'Parser key "{outer.group(1)}": {lines[problem + 1]}'
     return f"{lines[0]} {lines[1]}" if len(lines) > 1 and lines[0].endswith(":") else lines[0]

@@ -145,6 +145,10 @@ class TGDTPolicy:
         text, _ = model.encoders.encode_text(states.to(self.device), mask.to(self.device))
         return model.text_memory(text, mask.to(self.device), index.to(self.device)).per_sample()
 
+    def _predict(self, batch: dict) -> torch.Tensor:
+        """The action (N, A) of each environment's newest step, from its context ``batch``."""
+        return self.module.model.decode(batch, self.text, last_only=True)[:, -1]
+
     def reset(self) -> None:
         """Start new episodes in every environment: empty context, return-to-go back to the target."""
         n = len(self.texts)
@@ -203,7 +207,7 @@ class TGDTPolicy:
         # the first K - 1 steps: only the steps so far (the left padding is masked anyway: the same actions)
         real = slice(max(0, self.k - self.t - 1), self.k)
         batch = {k: v[:, real].to(self.device) for k, v in c.items()}
-        action = self.module.model.decode(batch, self.text, last_only=True)[:, -1].float().cpu()  # (N, A)
+        action = self._predict(batch).float().cpu()  # (N, A)
         c["actions"][:, -1] = action
         self.t += 1
         out = action.numpy()

@@ -46,7 +46,7 @@ def adapt(
     import torch
 
     from tgdt.adaptation.callbacks import DECODER, DataSharing, FewShotFinetune
-    from tgdt.data.datamodule import DATAMODULES
+    from tgdt.data.datamodule import datamodule_from_context
     from tgdt.evaluation import aggregate
     from tgdt.model.checks import check_evaluation_options
 
@@ -69,13 +69,9 @@ def adapt(
         result["adaptation"] = settings
         return result
 
-    base = DATAMODULES[context["benchmark"]](
-        quality=quality, context_length=module.hparams.context_length, batch_size=batch_size,
-        steps_per_epoch=steps, seed=seed, val_tasks=context.get("val_tasks"),
-        goal_words=context.get("goal_words", "paper"), data_root=data_root, collect_missing=False,
-    )
-    base.load_state_dict(context)  # the pretrained statistics: setup then only reads the episodes
-    base.setup("fit")  # once: every task's copy starts from the same training episodes
+    # once: every task's copy starts from the same training episodes, with the pretrained statistics
+    base = datamodule_from_context(context, quality, context_length=module.hparams.context_length,
+                                   batch_size=batch_size, steps_per_epoch=steps, seed=seed, data_root=data_root)
     per_task = {}
     for j, task in enumerate(todo):
         callback = (DataSharing(task.task, k, steps, lr, target=target) if strategy == "share"

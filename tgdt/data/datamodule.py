@@ -398,6 +398,12 @@ class OfflineDataModule(L.LightningDataModule):
             e.meta["description"] = describe_trajectory(self.suite, task, stats, e.episode_return).text
         return picked
 
+    def demonstrations(self, task: int, quality: str = "expert") -> list[Episode]:
+        """The episodes of a *training* task at ``quality`` (Prompt-DT's prompts); test tasks: few_shot_episodes."""
+        if task not in self.suite.train_tasks:
+            raise ValueError(f"task {task} is not a training task of {self.benchmark}; training tasks: {list(self.suite.train_tasks)}")
+        return self._load(task, quality).episodes
+
     # ---- what a checkpoint keeps ------------------------------------------------------------
     def state_dict(self) -> dict:
         """The evaluation context (so a Lightning checkpoint restores the statistics it trained with)."""
@@ -436,6 +442,21 @@ class ML45DataModule(OfflineDataModule):
 DATAMODULES = {m.benchmark: m for m in (CheetahDirDataModule, CheetahVelDataModule, AntDirDataModule, ML10DataModule, ML45DataModule)}
 
 
+def datamodule_from_context(context: dict, quality: str | None = None, setup: bool = True, **options) -> OfflineDataModule:
+    """The data module of a trained model's benchmark, with the statistics its evaluation context holds.
+
+    ``quality`` defaults to what the model was trained on; ``options`` are the data module's (e.g.
+    ``batch_size``, ``seed``, ``data_root``). ``setup``: read the training episodes now. Nothing is collected.
+    """
+    data = DATAMODULES[context["benchmark"]](
+        quality=quality or context.get("quality", "medium"), val_tasks=context.get("val_tasks"),
+        goal_words=context.get("goal_words", "paper"), collect_missing=False, **options)
+    data.load_state_dict(context)  # the trained statistics: setup then only reads the episodes
+    if setup:
+        data.setup("fit")
+    return data
+
+
 def with_data_returns(context: dict, data_root=None) -> dict:
     """``context`` with its training data's returns, read from the datasets when it lacks them.
 
@@ -445,10 +466,7 @@ def with_data_returns(context: dict, data_root=None) -> dict:
     if context.get("data_returns"):
         return context
     quality = context.get("quality", "medium")
-    data = DATAMODULES[context["benchmark"]](quality=quality, val_tasks=context.get("val_tasks"), data_root=data_root,
-                                             goal_words=context.get("goal_words", "paper"), collect_missing=False)
-    data.load_state_dict(context)
-    data.setup("fit")
+    data = datamodule_from_context(context, quality, data_root=data_root)
     return {**context, "quality": quality, "data_returns": data.evaluation_context()["data_returns"]}
 
 

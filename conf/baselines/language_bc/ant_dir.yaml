@@ -1,0 +1,38 @@
+# language_bc on ant_dir: written by scripts/baseline_configs.py from conf/ant_dir.yaml (same data,
+# budget and evaluation). Run: tgdt fit --config conf/baselines/language_bc/ant_dir.yaml
+seed_everything: 0
+data:
+  class_path: tgdt.data.datamodule.AntDirDataModule
+  init_args:
+    quality: medium
+    context_length: 20
+    batch_size: 16
+    segments_per_trajectory: 2
+    steps_per_epoch: 500
+model:
+  class_path: tgdt.baselines.language_bc.LanguageBCModule
+  init_args:
+    width: 256
+    layers: 3
+    dropout: 0.1
+    lr: 0.0005
+    weight_decay: 0.0001
+    warmup_steps: 100
+    eval_episodes: 50
+trainer:
+  max_steps: 1500
+  check_val_every_n_epoch: 1
+  num_sanity_val_steps: 0
+  precision: 32-true
+  log_every_n_steps: 50
+  default_root_dir: runs/baselines/language_bc/ant_dir
+  logger:
+    class_path: lightning.pytorch.loggers.CSVLogger
+    init_args:
+      save_dir: runs/baselines/language_bc/ant_dir
+      name: ''
+  callbacks:
+  - class_path: lightning.pytorch.callbacks.ModelCheckpoint
+    init_args:
+      save_last: true
+      save_top_k: 0

@@ -1,0 +1,206 @@
+"""The baselines: their configs, the real CLI at a tiny budget, and that each one uses what it is conditioned on."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+REPO = Path(__file__).resolve().parents[1]
+BASELINES = ("oracle_dt", "prompt_dt", "language_bc")
+
+
+def test_baseline_configs_are_in_sync_with_the_benchmark_configs():
+    import sys
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    from baseline_configs import configs
+
+    written = configs()
+    assert len(written) == 3 * len(list((REPO / "conf").glob("*.yaml")))
+    for path, text in written.items():
+        assert path.exists(), f"{path} missing: run python scripts/baseline_configs.py"
+        assert path.read_text() == text, f"{path} is stale: run python scripts/baseline_configs.py"
+
+
+def _fit(name: str, data: Path, out: Path) -> Path:
+    from tgdt.cli import main
+
+    code = main(["fit", "--config", str(REPO / "conf" / "baselines" / name / "cheetah_vel.yaml"),
+                 "--data.init_args.quality", "expert", "--data.init_args.data_root", str(data),
+                 "--data.init_args.collect_missing", "false", "--data.init_args.batch_size", "4",
+                 "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
+                 "--model.init_args.width", "16", "--model.init_args.layers", "1", "--model.init_args.warmup_steps", "2",
+                 "--model.init_args.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "2",
+                 "--trainer.default_root_dir", str(out), "--trainer.logger.init_args.save_dir", str(out),
+                 "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false"])
+    assert code == 0
+    [ckpt] = out.glob("**/checkpoints/last.ckpt")
+    return ckpt
+
+
+@pytest.mark.parametrize("name", BASELINES)
+def test_baseline_fits_and_tests_through_the_cli(name, tiny_vel, tmp_path, monkeypatch):
+    from tgdt.cli import main
+    from tgdt.model.zero_shot import ZeroShotModule
+
+    monkeypatch.setenv("TGDT_DATA", str(tiny_vel))  # Prompt-DT's test prompts: test-task expert data
+    ckpt = _fit(name, tiny_vel, tmp_path / "run")
+    [evaluation] = (tmp_path / "run").glob("**/zero_shot/val_step4.json")  # the validation loop evaluated it
+    assert set(json.loads(evaluation.read_text())["tasks"]) == {"2", "7", "15", "23", "26"}
+    module = ZeroShotModule.from_checkpoint(ckpt)  # the checkpoint names its class
+    assert type(module).__name__ == {"oracle_dt": "OracleDTModule", "prompt_dt": "PromptDTModule",
+                                     "language_bc": "LanguageBCModule"}[name]
+    assert main(["test", "--ckpt_path", str(ckpt), "--episodes", "1", "--tasks", "7", "--output", str(tmp_path / "t.json")]) == 0
+    result = json.loads((tmp_path / "t.json").read_text())
+    assert list(result["tasks"]) == ["7"] and np.isfinite(result["mean_return"])
+
+
+def test_a_baseline_checkpoint_is_refused_by_adapt(tiny_vel, tmp_path, capsys):
+    from tgdt.cli import main
+
+    ckpt = _fit("oracle_dt", tiny_vel, tmp_path / "run")
+    assert main(["adapt", "--ckpt_path", str(ckpt), "--strategy", "few-shot", "--episodes", "1"]) != 0
+    assert "fine-tunes TG-DT checkpoints only" in capsys.readouterr().err
+
+
+def test_task_vectors():
+    from tgdt.baselines.oracle import task_vector
+    from tgdt.tasks import load_suite
+
+    assert task_vector(load_suite("cheetah_vel"), 2).tolist() == pytest.approx([load_suite("cheetah_vel").parameters[2]])
+    assert task_vector(load_suite("cheetah_dir"), 1).tolist() == [-1.0]
+    ant = load_suite("ant_dir")
+    assert task_vector(ant, 6) == pytest.approx([np.cos(ant.parameters[6]), np.sin(ant.parameters[6])])
+    ml10 = task_vector(load_suite("ml10"), 24)
+    assert ml10.shape == (50,) and ml10[24] == 1 and ml10.sum() == 1
+
+
+def test_prompt_is_the_end_of_its_trajectory_with_its_own_returns_to_go():
+    from tgdt.baselines.prompt_dt import prompt_of
+    from tgdt.data.store import Episode
+
+    rewards = np.arange(10, dtype=np.float64)
+    e = Episode(observations=np.arange(11 * 2, dtype=np.float32).reshape(11, 2) / 100, actions=np.zeros((10, 1), np.float32),
+                rewards=rewards, terminations=np.zeros(10, bool), truncations=np.r_[np.zeros(9, bool), True])
+    p = prompt_of(e, 3, np.zeros(2, np.float32), np.ones(2, np.float32), rtg_scale=10.0)
+    assert p["timesteps"].tolist() == [7, 8, 9] and p["mask"].all()
+    assert p["returns_to_go"][:, 0] == pytest.approx([(7 + 8 + 9) / 10, (8 + 9) / 10, 9 / 10])
+    assert p["states"][0] == pytest.approx([0.14, 0.15])  # observation 7, normalised by (0, 1)
+    short = prompt_of(e, 12, np.zeros(2, np.float32), np.ones(2, np.float32), rtg_scale=1.0)
+    assert short["mask"].tolist() == [False] * 2 + [True] * 10  # left-padded as the main steps are
+
+
+def _two_task_batch(b: int = 32, k: int = 1, state_dim: int = 3, act_dim: int = 2):
+    """Two tasks with the same states whose actions differ only by task: +0.5 / -0.5 (one step: no earlier
+    action gives the task away)."""
+    g = torch.Generator().manual_seed(0)
+    tasks = torch.arange(b) % 2
+    actions = (0.5 - tasks.float())[:, None, None].expand(b, k, act_dim).clone()
+    states = torch.randn(b // 2, k, state_dim, generator=g).repeat_interleave(2, 0)  # samples 2i, 2i+1: the same
+    return {"states": states, "actions": actions,
+            "returns_to_go": torch.zeros(b, k, 1), "timesteps": torch.arange(k).expand(b, k).clone(),
+            "mask": torch.ones(b, k, dtype=torch.bool), "task": tasks}
+
+
+def _fit_batch(loss_fn, params, steps: int = 150) -> float:
+    opt = torch.optim.Adam(params, lr=3e-3)
+    for _ in range(steps):
+        opt.zero_grad()
+        loss = loss_fn()
+        loss.backward()
+        opt.step()
+    return float(loss)
+
+
+def _conditioned_model(kind: str, batch: dict, conditioned: bool):
+    """(parameters, loss function) of a tiny baseline given its conditioning, or a blank one in its place."""
+    from tgdt.baselines.language_bc import FiLMConfig, FiLMPolicy
+    from tgdt.baselines.trunk import DTConfig, PrefixDT
+    from tgdt.model.tgdt import masked_action_mse
+
+    b = len(batch["task"])
+    if kind == "language_bc":
+        model = FiLMPolicy(FiLMConfig(state_dim=3, act_dim=2, text_width=8, width=32, layers=2, dropout=0.0))
+        text = torch.randn(2, 8)[batch["task"]] if conditioned else torch.zeros(b, 8)
+        return model.parameters(), lambda: masked_action_mse(model(batch["states"], text), batch["actions"], batch["mask"])
+    extra = {"task_dim": 1} if kind == "oracle_dt" else {"prompt_length": 2}
+    model = PrefixDT(DTConfig(state_dim=3, act_dim=2, context_length=4, width=32, layers=1, dropout=0.0,
+                              attention_dropout=0.0, **extra))
+    if kind == "oracle_dt":  # the task as +-1
+        prefix = lambda: model.prefix(task=(batch["task"].float()[:, None] * 2 - 1) * conditioned)  # noqa: E731
+    else:  # each task's prompt shows its own actions
+        prompt = {"states": torch.zeros(b, 2, 3), "actions": batch["actions"][:, :2] * conditioned,
+                  "returns_to_go": torch.zeros(b, 2, 1), "timesteps": torch.tensor([198, 199]).expand(b, 2).clone(),
+                  "mask": torch.ones(b, 2, dtype=torch.bool)}
+        prefix = lambda: model.prefix(prompt=prompt)  # noqa: E731
+    return model.parameters(), lambda: masked_action_mse(model(batch, prefix()), batch["actions"], batch["mask"])
+
+
+@pytest.mark.parametrize("conditioned", [True, False])
+@pytest.mark.parametrize("kind", BASELINES)
+def test_each_baseline_reads_what_it_is_conditioned_on(kind, conditioned):
+    """Told the task (a task token, a prompt of the task, its description's embedding), a baseline
+    separates two tasks that share their states; with a blank in its place it cannot (MSE 0.25)."""
+    torch.manual_seed(0)
+    params, loss = _conditioned_model(kind, _two_task_batch(), conditioned)
+    final = _fit_batch(loss, params)
+    assert final < 0.02 if conditioned else final > 0.2
+
+
+def test_the_oracle_refuses_a_text_it_was_not_given_by_the_evaluation(tiny_vel, tmp_path):
+    from tgdt.model.zero_shot import ZeroShotModule
+
+    module = ZeroShotModule.from_checkpoint(_fit("oracle_dt", tiny_vel, tmp_path / "run"))
+    with pytest.raises(ValueError, match="is told the task, not the text"):
+        module.make_policy(["Run forward at 1.5 m/s."], [0.0])
+    [task] = module.zero_shot_tasks([7])
+    policy = module.make_policy([task.description], [task.target_return])
+    assert policy.act(np.zeros(17, np.float32)[None]).shape == (1, 6)
+
+
+def test_prompt_dt_test_prompts_come_from_the_test_task_and_are_seeded(tiny_vel, tmp_path, monkeypatch):
+    from tgdt.model.zero_shot import ZeroShotModule
+
+    monkeypatch.setenv("TGDT_DATA", str(tiny_vel))
+    module = ZeroShotModule.from_checkpoint(_fit("prompt_dt", tiny_vel, tmp_path / "run"))
+    first, again = module.test_prompts([7, 15]), module.test_prompts([7, 15])
+    assert all(np.array_equal(first[t]["states"], again[t]["states"]) for t in (7, 15))
+    assert not np.array_equal(first[7]["states"], first[15]["states"])
+    assert first[7]["timesteps"].tolist() == [7, 8, 9, 10, 11]  # the end of a 12-step episode
+
+
+@pytest.mark.slow  # CI's slow stage installs the plots extra (scikit-learn's t-SNE)
+def test_plot_embeddings_writes_the_figure_and_its_similarities(tiny_vel, tiny_vel_ckpt, tmp_path, monkeypatch):
+    from tgdt.cli import main
+    from tgdt.embeddings import alignment_features
+    from tgdt.model.lightning import TGDTModule
+
+    monkeypatch.setenv("TGDT_DATA", str(tiny_vel))
+    out = tmp_path / "emb.png"
+    assert main(["plot", "embeddings", "--ckpt_path", str(tiny_vel_ckpt), "--segments", "3", "--output", str(out)]) == 0
+    assert out.stat().st_size > 0
+    summary = json.loads(out.with_suffix(".json").read_text())
+    assert summary["benchmark"] == "cheetah_vel" and summary["segments_per_task"] == 3
+    features = alignment_features(TGDTModule.from_checkpoint(tiny_vel_ckpt), segments_per_task=3)
+    n_tasks = len(features["tasks"])
+    assert features["text_features"].shape[0] == n_tasks and features["behaviour_features"].shape[0] == 3 * n_tasks
+    assert np.allclose(np.linalg.norm(features["behaviour_features"], axis=1), 1, atol=1e-5)
+    assert not np.allclose(features["matched_cosine"], features["mismatched_cosine"])
+
+
+def test_test_asks_for_a_fixed_return_when_target_is_a_number(tiny_vel_ckpt, tmp_path, capsys):
+    """Prompt-DT's own targets are fixed returns (e.g. 0 on Cheetah-vel): --target takes a number too."""
+    from tgdt.cli import main
+
+    out = tmp_path / "t.json"
+    assert main(["test", "--ckpt_path", str(tiny_vel_ckpt), "--episodes", "1", "--tasks", "7", "--target", "0",
+                 "--output", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["zero_shot_target"] == 0.0 and result["tasks"]["7"]["target_return"] == 0.0
+    with pytest.raises(SystemExit):
+        main(["test", "--ckpt_path", str(tiny_vel_ckpt), "--target", "best"])
+    assert "must be a number or one of expert_mean" in capsys.readouterr().err
