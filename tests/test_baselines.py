@@ -80,6 +80,7 @@ def test_task_vectors():
 
 
 def test_prompt_is_the_end_of_its_trajectory_with_its_own_returns_to_go():
+    """mxu34/prompt-dt's cut: the K* steps before the last one."""
     from tgdt.baselines.prompt_dt import prompt_of
     from tgdt.data.store import Episode
 
@@ -87,11 +88,11 @@ def test_prompt_is_the_end_of_its_trajectory_with_its_own_returns_to_go():
     e = Episode(observations=np.arange(11 * 2, dtype=np.float32).reshape(11, 2) / 100, actions=np.zeros((10, 1), np.float32),
                 rewards=rewards, terminations=np.zeros(10, bool), truncations=np.r_[np.zeros(9, bool), True])
     p = prompt_of(e, 3, np.zeros(2, np.float32), np.ones(2, np.float32), rtg_scale=10.0)
-    assert p["timesteps"].tolist() == [7, 8, 9] and p["mask"].all()
-    assert p["returns_to_go"][:, 0] == pytest.approx([(7 + 8 + 9) / 10, (8 + 9) / 10, 9 / 10])
-    assert p["states"][0] == pytest.approx([0.14, 0.15])  # observation 7, normalised by (0, 1)
+    assert p["timesteps"].tolist() == [6, 7, 8] and p["mask"].all()
+    assert p["returns_to_go"][:, 0] == pytest.approx([(6 + 7 + 8 + 9) / 10, (7 + 8 + 9) / 10, (8 + 9) / 10])
+    assert p["states"][0] == pytest.approx([0.12, 0.13])  # observation 6, normalised by (0, 1)
     short = prompt_of(e, 12, np.zeros(2, np.float32), np.ones(2, np.float32), rtg_scale=1.0)
-    assert short["mask"].tolist() == [False] * 2 + [True] * 10  # left-padded as the main steps are
+    assert short["mask"].tolist() == [False] * 3 + [True] * 9  # left-padded as the main steps are
 
 
 def _two_task_batch(b: int = 32, k: int = 1, state_dim: int = 3, act_dim: int = 2):
@@ -170,7 +171,7 @@ def test_prompt_dt_test_prompts_come_from_the_test_task_and_are_seeded(tiny_vel,
     first, again = module.test_prompts([7, 15]), module.test_prompts([7, 15])
     assert all(np.array_equal(first[t]["states"], again[t]["states"]) for t in (7, 15))
     assert not np.array_equal(first[7]["states"], first[15]["states"])
-    assert first[7]["timesteps"].tolist() == [7, 8, 9, 10, 11]  # the end of a 12-step episode
+    assert first[7]["timesteps"].tolist() == [6, 7, 8, 9, 10]  # the end of a 12-step episode, before its last step
 
 
 @pytest.mark.slow  # CI's slow stage installs the plots extra (scikit-learn's t-SNE)

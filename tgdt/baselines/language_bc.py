@@ -1,7 +1,7 @@
 """Language-conditioned behaviour cloning, BC-Z / BAKU style: a sentence embedding modulates an MLP policy.
 
 The description's sentence embedding (the same frozen MiniLM as TG-DT, mean-pooled over its tokens
-as sentence-transformers pools it) conditions every hidden layer of an MLP over the current state
+and L2-normalised, as sentence-transformers' all-MiniLM-L6-v2 pipeline does) conditions every hidden layer of an MLP over the current state
 through FiLM, ``h = (1 + gamma) h + beta`` with (gamma, beta) a linear function of the embedding
 (zero-initialised: training starts from the unconditioned policy). Trained with the action MSE on
 every real step of the data module's segments; no return conditioning, no history.
@@ -88,11 +88,11 @@ class LanguageBCModule(ZeroShotModule):
             self.text_encoder.precompute(datamodule.descriptions(), cache_dir=text_cache_dir())
 
     def sentence_embeddings(self, texts: list[str]) -> torch.Tensor:
-        """(N, D) mean-pooled token states of the frozen text encoder, one row per text."""
+        """(N, D) mean-pooled, unit-norm token states of the frozen text encoder, one row per text."""
         states, mask, (index,) = self.text_encoder.unique(list(texts))
         mask = mask.to(states.dtype)[..., None]
         pooled = (states * mask).sum(1) / mask.sum(1).clamp(min=1)  # (U, D)
-        return pooled[index].to(self.device)
+        return torch.nn.functional.normalize(pooled, dim=-1)[index].to(self.device)
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
         text = self.sentence_embeddings(batch["description"])

@@ -1,7 +1,8 @@
 """Prompt-DT (Xu et al. 2022), privileged: it is shown a demonstration of the task it acts on (dagger).
 
 As in mxu34/prompt-dt: a trajectory prompt of K* = 5 steps, the *end* of one expert trajectory of
-the same task, with its own timestep, return, state and action embeddings, is placed before the K
+the same task (the steps before its last), with its own timestep, return, state and action embeddings
+(no LayerNorm over them), is placed before the K
 main steps in one causal pass (:class:`tgdt.baselines.trunk.PrefixDT`); the loss is the masked
 action MSE of the main steps. In training each sample's prompt comes from a random expert
 trajectory of its task; at evaluation one expert trajectory of each test task is drawn (seeded by
@@ -9,8 +10,11 @@ trajectory of its task; at evaluation one expert trajectory of each test task is
 prompt is reused for every episode of that task.
 
 Kept from TG-DT rather than the original: the state statistics are the training tasks' only (the
-original pools test-task data into them), and the return-to-go scale and the zero-shot target
-return are TG-DT's (``zero_shot_target``).
+original pools test-task data into them), and the return-to-go scale, the zero-shot target return
+(``zero_shot_target``; Prompt-DT's own fixed targets through ``tgdt test --target <number>``), the
+data (medium, with expert prompts), the batch (16 segments, where the original takes 16 per
+training task), the optimiser, budget and the absence of gradient clipping (the original clips at
+0.25) are TG-DT's: the same budget for every method.
 """
 
 from __future__ import annotations
@@ -23,8 +27,9 @@ from tgdt.data.normalisation import ACTION_LIMIT, normalise_states
 
 
 def prompt_of(episode, length: int, state_mean, state_std, rtg_scale: float) -> dict[str, np.ndarray]:
-    """The last ``length`` steps of ``episode`` as a prompt (K*, ...): its own returns-to-go and timesteps."""
-    end = episode.length
+    """The ``length`` steps before the last of ``episode`` as a prompt (K*, ...), with their returns-to-go
+    (of the rest of the trajectory) and timesteps: mxu34/prompt-dt cuts steps T-K*-1 .. T-2."""
+    end = max(1, episode.length - 1)
     start = max(0, end - length)
     rewards = episode.rewards.astype(np.float64)
     rtg = np.cumsum(rewards[::-1])[::-1][start:end]  # the return still to come from each step

@@ -42,8 +42,10 @@ class PrefixDT(nn.Module):
         self.cfg = cfg
         w, d = cfg.width, cfg.dropout
         self.tokens = BehaviourTokens(cfg)
-        self.prompt_tokens = BehaviourTokens(cfg) if cfg.prompt_length else None  # the prompt's own embeddings
-        self.task_token = nn.Linear(cfg.task_dim, w) if cfg.task_dim else None
+        # the prompt's own embeddings, not layer-normalised (as mxu34/prompt-dt)
+        self.prompt_tokens = BehaviourTokens(cfg, norm=False) if cfg.prompt_length else None
+        # an MLP, not one linear map: the first block's pre-norm would see LN(v w) = LN(w) for every v > 0
+        self.task_token = nn.Sequential(nn.Linear(cfg.task_dim, w), nn.GELU(), nn.Linear(w, w)) if cfg.task_dim else None
         self.blocks = nn.ModuleList(
             Block(w, Attention(w, cfg.heads, cfg.attention_dropout), FeedForward(w, d), dropout=d) for _ in range(cfg.layers)
         )
@@ -115,7 +117,10 @@ class DTBaseline(ZeroShotModule):
 
     def zero_shot_tasks(self, tasks=None, target: str | None = None) -> list:
         todo = super().zero_shot_tasks(tasks, target)
-        self._task_of_text.update({t.description: t.task for t in todo})  # what test_task_of looks up
+        for t in todo:  # what test_task_of looks up
+            if self._task_of_text.setdefault(t.description, t.task) != t.task:
+                raise ValueError(f"tasks {self._task_of_text[t.description]} and {t.task} have the same description; "
+                                 f"{type(self).__name__} cannot tell them apart (try goal_words 'fine')")
         return todo
 
     def test_task_of(self, texts: list[str]) -> list[int]:

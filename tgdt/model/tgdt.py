@@ -53,15 +53,19 @@ class TGDTConfig:
 
 
 class BehaviourTokens(nn.Module):
-    """(rtg, state, action) per step -> 3 tokens per step, each with its step's timestep embedding."""
+    """(rtg, state, action) per step -> 3 tokens per step, each with its step's timestep embedding.
 
-    def __init__(self, cfg: TGDTConfig):
+    ``norm``: a LayerNorm over the tokens (the Decision Transformer's ``embed_ln``); Prompt-DT's
+    prompt tokens go without one.
+    """
+
+    def __init__(self, cfg: TGDTConfig, norm: bool = True):
         super().__init__()
         self.rtg = nn.Linear(1, cfg.width)
         self.state = nn.Linear(cfg.state_dim, cfg.width)
         self.action = nn.Linear(cfg.act_dim, cfg.width)
         self.timestep = nn.Embedding(cfg.max_timestep, cfg.width)
-        self.norm = nn.LayerNorm(cfg.width)
+        self.norm = nn.LayerNorm(cfg.width) if norm else nn.Identity()
 
     def forward(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
         b, k = batch["states"].shape[:2]
