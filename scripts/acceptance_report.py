@@ -13,7 +13,7 @@ per-pair-type ranking accuracies averaged over the run's last 100 logged steps; 
 (population) std over seeds. Beside them: a uniform random policy through the same evaluation
 (same tasks, seeds and episodes) and the offline datasets' own mean return on those tasks (read here
 for the comparison only; no model ever sees test-task data). The learning curves (every evaluation
-of every run) go to a PNG beside the JSON.
+of every run, mean and std over seeds) go to a PNG beside the JSON, and one PNG per benchmark.
 """
 
 from __future__ import annotations
@@ -175,7 +175,10 @@ def main() -> None:
                     "stopped": not done,
                     "curve": [(r["global_step"], r["mean_return"]) for r in evals],
                 }
-                curves.setdefault(benchmark, {}).setdefault(variant_dir.name, []).append(seeds[seed_dir.name.removeprefix("seed")]["curve"])
+                # the curve is what the fit measured, with the target it evaluated with then
+                fit_target = evals[-1].get("zero_shot_target", "expert_mean")
+                curves.setdefault(benchmark, {}).setdefault(f"{variant_dir.name}, target {fit_target}", []).append(
+                    seeds[seed_dir.name.removeprefix("seed")]["curve"])
             if not seeds:
                 continue
             returns = np.array([s["mean_return"] for s in seeds.values()])
@@ -228,7 +231,8 @@ def write_into_readme(lines: list[str]) -> None:
 
 
 def plot_curves(curves: dict, report: dict, path: Path) -> None:
-    """Zero-shot return against training step, one panel per benchmark, a line per seed."""
+    """Zero-shot return against training step: one panel per benchmark in ``path``, and one PNG per
+    benchmark beside it (``<stem>_<benchmark>.png``); a variant's mean over seeds with a +-std band."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -238,12 +242,18 @@ def plot_curves(curves: dict, report: dict, path: Path) -> None:
 
     if not curves:
         return
-    fig, axes = plt.subplots(1, len(curves), figsize=(4.2 * len(curves), 3.4), squeeze=False)
-    for ax, (benchmark, variants) in zip(axes[0], curves.items()):
+
+    def draw(ax, benchmark, variants):
         for i, (variant, runs) in enumerate(sorted(variants.items())):
-            for j, curve in enumerate(runs):
-                steps, returns = zip(*curve)
-                ax.plot(steps, returns, marker="o", color=f"C{i}", alpha=0.8, label=variant if j == 0 else None)
+            by_step = {}
+            for curve in runs:
+                for step, value in curve:
+                    by_step.setdefault(step, []).append(value)
+            steps = sorted(by_step)
+            mean = np.array([np.mean(by_step[t]) for t in steps])
+            std = np.array([np.std(by_step[t]) for t in steps])
+            ax.plot(steps, mean, marker="o", color=f"C{i}", label=f"{variant} ({len(runs)} seeds)")
+            ax.fill_between(steps, mean - std, mean + std, color=f"C{i}", alpha=0.2)
         entry = report["benchmarks"][benchmark]
         for label, value, style in (("dataset", next(iter(entry["dataset"].values()))["mean_return"], "--"),
                                     ("random", entry["random"]["mean_return"], ":")):
@@ -252,10 +262,21 @@ def plot_curves(curves: dict, report: dict, path: Path) -> None:
         ax.set_xlabel("training step")
         ax.set_ylabel("zero-shot return")
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+
+    def save(fig, target):
+        fig.tight_layout()
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, dpi=110, format="png")
+        plt.close(fig)
+
+    fig, axes = plt.subplots(1, len(curves), figsize=(4.2 * len(curves), 3.4), squeeze=False)
+    for ax, (benchmark, variants) in zip(axes[0], curves.items()):
+        draw(ax, benchmark, variants)
+    save(fig, path)
+    for benchmark, variants in curves.items():
+        fig, ax = plt.subplots(figsize=(5.2, 3.8))
+        draw(ax, benchmark, variants)
+        save(fig, path.with_name(f"{path.stem}_{benchmark}.png"))
 
 
 if __name__ == "__main__":

@@ -34,6 +34,9 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", required=True, help="<runs>/<benchmark>: full/seed<N> and text_off/seed<N> folders")
     p.add_argument("--text_off", default=None, help="the text-off control's seed<N> folders (default: <runs>/text_off)")
+    p.add_argument("--grammar", action="store_true",
+                   help="also sentences of the training grammar (tgdt.tasks.phrasing) for the test tasks: "
+                        "tells a phrasing the model never met from a goal it cannot read")
     p.add_argument("--episodes", type=int, default=50, help="episodes per test task, for each kind of text")
     p.add_argument("--out", default=str(ROOT / "results" / "free_form.json"))
     p.add_argument("--readme", action="store_true", help="also put the table into README.md, between its markers")
@@ -42,8 +45,6 @@ def main() -> None:
     from omegaconf import OmegaConf
 
     from acceptance_report import config_target, evaluations, final_evaluation, load_with_config_target
-    from tgdt.evaluation import ZeroShotTask, aggregate, evaluate
-    from tgdt.policy import TGDTPolicy
     from tgdt.utils.io import write_text_atomic
 
     runs = Path(args.runs)
@@ -60,24 +61,17 @@ def main() -> None:
         varieties.add(float(OmegaConf.select(config, "data.init_args.text_variety", default=0.0) or 0.0))
         suite, templated = module.evaluation_suite(), module.zero_shot_tasks()
         base = module.zero_shot(episodes=args.episodes)
-        # each phrasing gets a share of the episodes; episode i of task j keeps the seed it has above
-        per_task = {}
-        for j, task in enumerate(templated):
-            phrasings = held[task.task]
-            parts, shares = [], np.array_split(np.arange(args.episodes), len(phrasings))
-            for text, share in zip(phrasings, shares):
-                r = evaluate(lambda texts, targets: TGDTPolicy(module, texts, targets), suite,
-                             [ZeroShotTask(task.task, text, task.target_return)], len(share),
-                             j * args.episodes + int(share[0]), max_envs=module.hparams.get("eval_max_envs"))
-                parts.append(r["tasks"][str(task.task)])
-            per_task[str(task.task)] = _merge(parts, phrasings)
-        free = aggregate(suite, per_task, args.episodes, 0)
+        free = _phrased(module, suite, templated, {t.task: held[t.task] for t in templated}, args.episodes)
+        grammar = None
+        if args.grammar:  # the training grammar's own kind of sentence, drawn afresh for the test tasks
+            grammar = _phrased(module, suite, templated, _grammar_sentences(module, suite, templated), args.episodes)
         text_off = None
         off_dir = off_root / seed_dir.name
         if (off_dir / "done.json").exists():
             final = final_evaluation(off_dir, evaluations(off_dir), config_target(benchmark))
             text_off = final["mean_return"] if final else None
         seeds[seed_dir.name] = {"templated": _summary(base), "free_form": _summary(free), "text_off": text_off,
+                                **({"grammar": _summary(grammar)} if grammar else {}),
                                 "checkpoint": str(ckpts[-1])}
         s = seeds[seed_dir.name]
         print(f"{benchmark} {seed_dir.name}: templated {s['templated']['mean_return']:.1f}, free-form "
@@ -87,7 +81,9 @@ def main() -> None:
     variety = varieties.pop() if varieties else 0.0
     entry = {"benchmark": benchmark, "text_variety": variety, "seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
              "machine": f"{platform.machine()}, CPU"}
-    for kind in ("templated", "free_form"):
+    for kind in ("templated", "free_form", "grammar"):
+        if not all(kind in s for s in seeds.values()):
+            continue
         values = [s[kind]["mean_return"] for s in seeds.values()]
         entry[kind] = {"mean": float(np.mean(values)), "std": float(np.std(values))}
     offs = [s["text_off"] for s in seeds.values() if s["text_off"] is not None]
@@ -105,6 +101,38 @@ def main() -> None:
 
         fill_between_markers(ROOT / "README.md", "free_form_eval.py", _table(report))
     print(_table(report))
+
+
+GRAMMAR_SENTENCES = 4  # per test task, drawn with seeds (99, task, i): not the training draws' (seed, task, episode, i)
+
+
+def _grammar_sentences(module, suite, templated) -> dict[int, list[str]]:
+    from tgdt.tasks import TaskStats, infer_task_stats
+    from tgdt.tasks.phrasing import varied_description
+
+    stats = {int(t): TaskStats(**s) for t, s in module.evaluation_context["train_stats"].items()}
+    return {t.task: [varied_description(suite, t.task, infer_task_stats(suite, t.task, stats), t.target_return,
+                                        np.random.default_rng([99, t.task, i])) for i in range(GRAMMAR_SENTENCES)]
+            for t in templated}
+
+
+def _phrased(module, suite, templated, phrasings_of: dict[int, list[str]], episodes: int) -> dict:
+    """Every test task from its phrasings (each a share of the episodes; episode i of task j keeps the seed
+    it has in the templated evaluation), at the templated target return."""
+    from tgdt.evaluation import ZeroShotTask, aggregate, evaluate
+    from tgdt.policy import TGDTPolicy
+
+    per_task = {}
+    for j, task in enumerate(templated):
+        phrasings = phrasings_of[task.task]
+        parts, shares = [], np.array_split(np.arange(episodes), len(phrasings))
+        for text, share in zip(phrasings, shares):
+            r = evaluate(lambda texts, targets: TGDTPolicy(module, texts, targets), suite,
+                         [ZeroShotTask(task.task, text, task.target_return)], len(share),
+                         j * episodes + int(share[0]), max_envs=module.hparams.get("eval_max_envs"))
+            parts.append(r["tasks"][str(task.task)])
+        per_task[str(task.task)] = _merge(parts, phrasings)
+    return aggregate(suite, per_task, episodes, 0)
 
 
 def _merge(parts: list[dict], phrasings: list[str]) -> dict:
@@ -136,16 +164,19 @@ def _summary(result: dict) -> dict:
 
 
 def _table(report: dict) -> str:
-    lines = ["| benchmark | seeds | templated | free-form (held out) | text-off | gap / (templated - text-off) "
-             "| goal following, templated / free-form (mean of seeds) |", "|---|---|---|---|---|---|---|"]
+    lines = ["| benchmark | seeds | templated | free-form (held out) | grammar sentences | text-off "
+             "| gap / (templated - text-off) | goal following, templated / free-form / grammar (mean of seeds) |",
+             "|---|---|---|---|---|---|---|---|"]
     for name, e in report.items():
         seeds = list(e["seeds"].values())
         offs = [s["text_off"] for s in seeds if s["text_off"] is not None]
         gap = f"{e['gap_relative_to_text_off']['mean']:.0%}" if "gap_relative_to_text_off" in e else ""
-        follow = " / ".join(_follow([s[k].get("goal_following", {}) for s in seeds]) for k in ("templated", "free_form"))
+        kinds = [k for k in ("templated", "free_form", "grammar") if k in e]
+        follow = " / ".join(_follow([s[k].get("goal_following", {}) for s in seeds]) for k in kinds)
         off = f"{np.mean(offs):.1f}" if offs else ""
+        grammar = f"{e['grammar']['mean']:.1f} +- {e['grammar']['std']:.1f}" if "grammar" in e else ""
         lines.append(f"| {name} | {len(seeds)} | {e['templated']['mean']:.1f} +- {e['templated']['std']:.1f} "
-                     f"| {e['free_form']['mean']:.1f} +- {e['free_form']['std']:.1f} | {off} | {gap} | {follow} |")
+                     f"| {e['free_form']['mean']:.1f} +- {e['free_form']['std']:.1f} | {grammar} | {off} | {gap} | {follow} |")
     return "\n".join(lines) + "\n"
 
 
