@@ -50,6 +50,8 @@ def alignment_features(module, segments_per_task: int = 20, seed: int = 0, data_
         "matched_cosine": (behaviour * own).sum(-1).numpy(),
         "mismatched_cosine": (behaviour[: len(mismatched)] * mismatched).sum(-1).numpy(),
         "benchmark": module.evaluation_context["benchmark"],
+        "parameter_name": data.suite.parameter_name,
+        "task_parameters": [data.suite.parameters[t] for t in tasks],
     }
 
 
@@ -67,14 +69,21 @@ def plot_embeddings(features: dict, path: str | Path, seed: int = 0) -> Path:
     points = np.concatenate([text, behaviour])
     perplexity = float(min(30, max(2, (len(points) - 1) // 3)))
     xy = TSNE(n_components=2, perplexity=perplexity, init="pca", random_state=seed, metric="cosine").fit_transform(points)
-    tasks = features["tasks"]
-    colour = {t: plt.cm.viridis(i / max(1, len(tasks) - 1)) for i, t in enumerate(tasks)}
+    tasks, values = features["tasks"], features.get("task_parameters") or []
+    if values and all(isinstance(v, (int, float)) for v in values):  # by the goal: angles on a cyclic map
+        angle = features.get("parameter_name") == "goal_angle"
+        cmap, low, high = (plt.cm.twilight, 0.0, 2 * np.pi) if angle else (plt.cm.viridis, min(values), max(values))
+        colour = {t: cmap((v - low) / ((high - low) or 1)) for t, v in zip(tasks, values)}
+        by = features.get("parameter_name", "task")
+    else:
+        colour = {t: plt.cm.viridis(i / max(1, len(tasks) - 1)) for i, t in enumerate(tasks)}
+        by = "task"
     fig, (ax, hist) = plt.subplots(1, 2, figsize=(10, 4.2))
     ax.scatter(xy[len(text):, 0], xy[len(text):, 1], s=8, alpha=0.6,
                c=[colour[int(t)] for t in features["behaviour_tasks"]], label="behaviour segment")
     ax.scatter(xy[: len(text), 0], xy[: len(text), 1], s=90, marker="*", edgecolors="black", linewidths=0.6,
                c=[colour[t] for t in tasks], label="task description")
-    ax.set_title(f"{features['benchmark']}: t-SNE of TBC features (colour: task)")
+    ax.set_title(f"{features['benchmark']}: t-SNE of TBC features (colour: {by})")
     ax.legend(fontsize=8)
     ax.set_xticks([])
     ax.set_yticks([])
