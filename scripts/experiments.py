@@ -1,0 +1,98 @@
+"""The paper's experiments on this project's data: every run one `tgdt fit` command, resumable, then the tables.
+
+    python scripts/experiments.py table1 --list          # the command lines, for any scheduler (SLURM, GNU parallel)
+    python scripts/experiments.py table1 --jobs 2        # run the missing ones here, 2 at a time, then report
+    python scripts/experiments.py table3 table4 --report # only assemble the results of finished runs
+
+Experiments (3 seeds each, the benchmark's config: the same data, steps x batch and evaluation for
+every method):
+- ``table1``: medium data, all five benchmarks: TG-DT, Prompt-DT (privileged), language BC, the
+  multi-task DT (text off), the task oracle; runs/acceptance -> results/tgdt_zero_shot.*;
+- ``table3``: expert data, Cheetah-dir, Cheetah-vel, Ant-dir: TG-DT without TBC, TBM, both;
+  runs/ablation_expert -> results/ablation_expert.*;
+- ``table4``: expert and mixed data on the three MuJoCo families: TG-DT, Prompt-DT, language BC,
+  multi-task DT; runs/quality_<q> -> results/quality_<q>.*.
+
+A run is ``scripts/acceptance_runs.sh <benchmark>:<variant>:<seed>`` (RUNS and EXTRA set), which
+skips a run whose done.json exists; the learning curves (the paper's Figure 3) come with each table.
+Run one copy of this script at a time: two would start the same missing runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+ALL = ("cheetah_dir", "cheetah_vel", "ant_dir", "ml10", "ml45")
+MUJOCO = ("cheetah_dir", "cheetah_vel", "ant_dir")
+SEEDS = (0, 1, 2)
+# name -> [(runs folder, quality, benchmarks, variants)]
+EXPERIMENTS = {
+    "table1": [("acceptance", "medium", ALL, ("full", "text_off", "prompt_dt", "language_bc", "oracle_dt"))],
+    "table3": [("ablation_expert", "expert", MUJOCO, ("full", "no_tbc", "no_tbm", "neither"))],
+    "table4": [(f"quality_{q}", q, MUJOCO, ("full", "prompt_dt", "language_bc", "text_off")) for q in ("expert", "mixed")],
+}
+
+
+def runs_of(name: str, seeds=SEEDS) -> list[tuple[str, str, str]]:
+    """(runs folder, quality, spec) of every run of an experiment."""
+    return [(folder, quality, f"{b}:{v}:{s}") for folder, quality, benchmarks, variants in EXPERIMENTS[name]
+            for s in seeds for b in benchmarks for v in variants]
+
+
+def command(folder: str, quality: str, spec: str) -> str:
+    extra = "" if quality == "medium" else f" EXTRA='--data.init_args.quality {quality}'"
+    return f"RUNS=runs/{folder}{extra} scripts/acceptance_runs.sh {spec}"
+
+
+def finished(folder: str, spec: str) -> bool:
+    benchmark, variant, seed = spec.split(":")
+    return (ROOT / "runs" / folder / benchmark / variant / f"seed{seed}" / "done.json").exists()
+
+
+def report(name: str) -> None:
+    for folder, quality, _, _ in EXPERIMENTS[name]:
+        if not (ROOT / "runs" / folder).is_dir():
+            print(f"{name}: no runs in runs/{folder} yet")
+            continue
+        out = "tgdt_zero_shot.json" if folder == "acceptance" else f"{folder}.json"
+        subprocess.run([sys.executable, str(ROOT / "scripts" / "acceptance_report.py"), "--runs", str(ROOT / "runs" / folder),
+                        "--out", str(ROOT / "results" / out), "--quality", quality], check=True)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("experiments", nargs="+", choices=sorted(EXPERIMENTS))
+    p.add_argument("--seeds", nargs="+", type=int, default=list(SEEDS))
+    p.add_argument("--list", action="store_true", help="print the missing runs' command lines and stop")
+    p.add_argument("--jobs", type=int, default=2, help="runs at once here (one thread each)")
+    p.add_argument("--report", action="store_true", help="only assemble the tables of finished runs")
+    args = p.parse_args()
+    if args.jobs < 1:
+        sys.exit(f"--jobs must be positive, got {args.jobs}")
+    todo = [r for name in args.experiments for r in runs_of(name, args.seeds) if not finished(r[0], r[2])]
+    if args.list:
+        print("\n".join(command(*r) for r in todo))
+        return
+    if not args.report:
+        env = {**os.environ, "OMP_NUM_THREADS": "1"}
+
+        def run(r):
+            return subprocess.run(["bash", "-c", command(*r)], cwd=ROOT, env=env).returncode
+
+        print(f"{len(todo)} runs to do, {args.jobs} at a time")
+        with ThreadPoolExecutor(args.jobs) as pool:
+            failed = [r for r, code in zip(todo, pool.map(run, todo)) if code]
+        if failed:
+            print("failed: " + ", ".join(r[2] for r in failed), file=sys.stderr)
+    for name in args.experiments:
+        report(name)
+
+
+if __name__ == "__main__":
+    main()
