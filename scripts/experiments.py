@@ -83,7 +83,7 @@ def main() -> None:
         env = {**os.environ, "OMP_NUM_THREADS": "1"}
 
         def run(r):
-            return subprocess.run(["bash", "-c", command(*r)], cwd=ROOT, env=env).returncode
+            return subprocess.run(["bash", "-c", command(*r)], cwd=ROOT, env=env, check=False).returncode
 
         print(f"{len(todo)} runs to do, {args.jobs} at a time")
         with ThreadPoolExecutor(args.jobs) as pool:
