@@ -205,3 +205,26 @@ def test_test_asks_for_a_fixed_return_when_target_is_a_number(tiny_vel_ckpt, tmp
     with pytest.raises(SystemExit):
         main(["test", "--ckpt_path", str(tiny_vel_ckpt), "--target", "best"])
     assert "must be a number or one of expert_mean" in capsys.readouterr().err
+
+
+def test_experiments_list_every_missing_run_as_one_command(tmp_path, monkeypatch):
+    import subprocess
+    import sys
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    import experiments
+
+    table1 = experiments.runs_of("table1")
+    assert len(table1) == 5 * 5 * 3  # benchmarks x methods x seeds
+    assert {spec.split(":")[1] for _, _, spec in table1} == {"full", "text_off", "prompt_dt", "language_bc", "oracle_dt"}
+    table4 = [experiments.command(*r) for r in experiments.runs_of("table4", seeds=[0])]
+    assert "RUNS=runs/quality_mixed EXTRA='--data.init_args.quality mixed' scripts/acceptance_runs.sh ant_dir:prompt_dt:0" in table4
+    monkeypatch.setattr(experiments, "ROOT", tmp_path)  # a finished run is not listed again
+    done = tmp_path / "runs" / "ablation_expert" / "cheetah_vel" / "no_tbm" / "seed1"
+    done.mkdir(parents=True)
+    (done / "done.json").write_text("{}")
+    assert experiments.finished("ablation_expert", "cheetah_vel:no_tbm:1")
+    assert not experiments.finished("ablation_expert", "cheetah_vel:no_tbm:2")
+    out = subprocess.run([sys.executable, str(REPO / "scripts" / "experiments.py"), "table3", "--list"], capture_output=True,
+                         text=True, check=True).stdout.splitlines()
+    assert all(line.startswith("RUNS=runs/ablation_expert EXTRA='--data.init_args.quality expert' ") for line in out)
