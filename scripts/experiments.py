@@ -8,10 +8,13 @@ Experiments (3 seeds each, the benchmark's config: the same data, steps x batch 
 every method):
 - ``table1``: medium data, all five benchmarks: TG-DT, Prompt-DT (privileged), language BC, the
   multi-task DT (text off), the task oracle; runs/acceptance -> results/tgdt_zero_shot.*;
-- ``table3``: expert data, Cheetah-dir, Cheetah-vel, Ant-dir: TG-DT without TBC, TBM, both;
-  runs/ablation_expert -> results/ablation_expert.*;
+- ``table3``: expert data, Cheetah-dir, Cheetah-vel, Ant-dir: TG-DT and TG-DT without TBC, TBM,
+  both; runs/quality_expert -> results/quality_expert.*;
 - ``table4``: expert and mixed data on the three MuJoCo families: TG-DT, Prompt-DT, language BC,
   multi-task DT; runs/quality_<q> -> results/quality_<q>.*.
+
+Table 3's and table 4's expert runs share one folder, so TG-DT on expert data (the same command in
+both) trains once, and results/quality_expert.* holds both tables' rows.
 
 A run is ``scripts/acceptance_runs.sh <benchmark>:<variant>:<seed>`` (RUNS and EXTRA set), which
 skips a run whose done.json exists; the learning curves (the paper's Figure 3) come with each table.
@@ -34,7 +37,7 @@ SEEDS = (0, 1, 2)
 # name -> [(runs folder, quality, benchmarks, variants)]
 EXPERIMENTS = {
     "table1": [("acceptance", "medium", ALL, ("full", "text_off", "prompt_dt", "language_bc", "oracle_dt"))],
-    "table3": [("ablation_expert", "expert", MUJOCO, ("full", "no_tbc", "no_tbm", "neither"))],
+    "table3": [("quality_expert", "expert", MUJOCO, ("full", "no_tbc", "no_tbm", "neither"))],
     "table4": [(f"quality_{q}", q, MUJOCO, ("full", "prompt_dt", "language_bc", "text_off")) for q in ("expert", "mixed")],
 }
 
@@ -55,8 +58,11 @@ def finished(folder: str, spec: str) -> bool:
     return (ROOT / "runs" / folder / benchmark / variant / f"seed{seed}" / "done.json").exists()
 
 
-def report(name: str) -> None:
+def report(name: str, reported: set) -> None:
     for folder, quality, _, _ in EXPERIMENTS[name]:
+        if folder in reported:
+            continue
+        reported.add(folder)
         if not (ROOT / "runs" / folder).is_dir():
             print(f"{name}: no runs in runs/{folder} yet")
             continue
@@ -75,7 +81,7 @@ def main() -> None:
     args = p.parse_args()
     if args.jobs < 1:
         sys.exit(f"--jobs must be positive, got {args.jobs}")
-    todo = [r for name in args.experiments for r in runs_of(name, args.seeds) if not finished(r[0], r[2])]
+    todo = list(dict.fromkeys(r for name in args.experiments for r in runs_of(name, args.seeds) if not finished(r[0], r[2])))
     if args.list:
         print("\n".join(command(*r) for r in todo))
         return
@@ -90,8 +96,9 @@ def main() -> None:
             failed = [r for r, code in zip(todo, pool.map(run, todo)) if code]
         if failed:
             print("failed: " + ", ".join(r[2] for r in failed), file=sys.stderr)
+    reported: set = set()
     for name in args.experiments:
-        report(name)
+        report(name, reported)
 
 
 if __name__ == "__main__":

@@ -167,9 +167,16 @@ def test_prompt_dt_test_prompts_come_from_the_test_task_and_are_seeded(tiny_vel,
     from tgdt.model.zero_shot import ZeroShotModule
 
     monkeypatch.setenv("TGDT_DATA", str(tiny_vel))
-    module = ZeroShotModule.from_checkpoint(_fit("prompt_dt", tiny_vel, tmp_path / "run"))
-    first, again = module.test_prompts([7, 15]), module.test_prompts([7, 15])
+    ckpt = _fit("prompt_dt", tiny_vel, tmp_path / "run")
+    module = ZeroShotModule.from_checkpoint(ckpt)
+    first = module.test_prompts([7, 15])
+    again = ZeroShotModule.from_checkpoint(ckpt).test_prompts([7, 15])  # seeded: another load draws the same
     assert all(np.array_equal(first[t]["states"], again[t]["states"]) for t in (7, 15))
+    from tgdt.data.datamodule import OfflineDataModule
+
+    reads = []
+    monkeypatch.setattr(OfflineDataModule, "few_shot_episodes", lambda *a, **k: reads.append(a) or [])
+    assert module.test_prompts([15, 7])[7] is first[7] and not reads  # drawn once per module, not per evaluation
     assert not np.array_equal(first[7]["states"], first[15]["states"])
     assert first[7]["timesteps"].tolist() == [6, 7, 8, 9, 10]  # the end of a 12-step episode, before its last step
 
@@ -220,11 +227,16 @@ def test_experiments_list_every_missing_run_as_one_command(tmp_path, monkeypatch
     table4 = [experiments.command(*r) for r in experiments.runs_of("table4", seeds=[0])]
     assert "RUNS=runs/quality_mixed EXTRA='--data.init_args.quality mixed' scripts/acceptance_runs.sh ant_dir:prompt_dt:0" in table4
     monkeypatch.setattr(experiments, "ROOT", tmp_path)  # a finished run is not listed again
-    done = tmp_path / "runs" / "ablation_expert" / "cheetah_vel" / "no_tbm" / "seed1"
+    done = tmp_path / "runs" / "quality_expert" / "cheetah_vel" / "no_tbm" / "seed1"
     done.mkdir(parents=True)
     (done / "done.json").write_text("{}")
-    assert experiments.finished("ablation_expert", "cheetah_vel:no_tbm:1")
-    assert not experiments.finished("ablation_expert", "cheetah_vel:no_tbm:2")
+    assert experiments.finished("quality_expert", "cheetah_vel:no_tbm:1")
+    assert not experiments.finished("quality_expert", "cheetah_vel:no_tbm:2")
     out = subprocess.run([sys.executable, str(REPO / "scripts" / "experiments.py"), "table3", "--list"], capture_output=True,
                          text=True, check=True).stdout.splitlines()
-    assert all(line.startswith("RUNS=runs/ablation_expert EXTRA='--data.init_args.quality expert' ") for line in out)
+    assert all(line.startswith("RUNS=runs/quality_expert EXTRA='--data.init_args.quality expert' ") for line in out)
+    # TG-DT on expert data is a run of table 3 and of table 4: listed (and trained) once
+    both = subprocess.run([sys.executable, str(REPO / "scripts" / "experiments.py"), "table3", "table4", "--list"],
+                          capture_output=True, text=True, check=True).stdout.splitlines()
+    assert len(both) == len(set(both))
+    assert sum(line.endswith("scripts/acceptance_runs.sh cheetah_vel:full:0") and "quality_expert" in line for line in both) == 1

@@ -338,8 +338,10 @@ def test_datamodule_precomputes_every_text_a_batch_can_hold(zoo_env, tmp_path):
     dm = CheetahDirDataModule(quality="expert", batch_size=8, steps_per_epoch=20, data_root=str(tmp_path))
     dm.setup("fit")
     texts = set(dm.descriptions())
+    own = set(dm.descriptions(negatives=False))  # what a model without TBM (language BC) caches
+    assert own < texts
     for batch in dm.train_dataloader():
-        assert set(batch["description"]) <= texts and set(batch["same_task_negative"]) <= texts
+        assert set(batch["description"]) <= own and set(batch["same_task_negative"]) <= texts
 
 
 def test_state_std_is_floored_and_normalised_states_are_clipped_in_training_and_acting():

@@ -341,3 +341,54 @@ def test_negatives_of_the_anchors_only_give_the_losses_of_every_samples_negative
     torch.manual_seed(1)
     wrong = copy.deepcopy(model)(batch, pool, pool_mask, torch.arange(4), every[torch.tensor([0, 2])], fixed)
     assert wrong["loss_tbm"].item() != pytest.approx(full["loss_tbm"].item(), rel=1e-6)  # misaligned: it shows
+
+
+def test_text_summary_feeds_the_texts_cls_token_to_every_decoder_token():
+    """cfg.text_summary: the decoder's actions move with the text's [CLS] token alone, and the DT loss trains the path."""
+    from dataclasses import replace
+
+    torch.manual_seed(0)
+    model = TGDT(replace(TINY, text_summary=True)).eval()
+    batch = _batch()
+    text, text_mask = torch.randn(4, 5, 16), torch.ones(4, 5, dtype=torch.bool)
+    text_mask[:, 0] = False  # [CLS] is no key of the cross-attention: only the summary can carry it
+    base = model.decode(batch, text, text_mask)
+    changed = text.clone()
+    changed[:, 0] += 3.0
+    assert not torch.allclose(model.decode(batch, changed, text_mask), base)  # every step sees it
+    assert not torch.allclose(model.decode(batch, changed, text_mask)[:, 0], base[:, 0])
+    # the rollout path (keys, values and summary gathered once per episode) gives the same actions
+    memory = model.text_memory(text[:2], text_mask[:2], torch.tensor([1, 0, 1, 1]))
+    assert torch.allclose(model.decode(batch, memory.per_sample()), model.decode(batch, memory))
+    off = TGDT(TINY).eval()  # the paper's decoder: no summary layer, [CLS] without a key is not read
+    assert off.text_summary is None
+    assert torch.equal(off.decode(batch, changed, text_mask), off.decode(batch, text, text_mask))
+    model.train()
+    ts, tm = torch.randn(6, 5, 8), torch.ones(6, 5, dtype=torch.bool)
+    model(batch, ts, tm, torch.arange(4), torch.tensor([4, 5, 4, 5]))["loss_dt"].backward()
+    assert model.text_summary.weight.grad.abs().sum() > 0
+
+
+def test_tbc_positives_are_the_trajectory_whatever_sentence_reads_it(monkeypatch):
+    """Two phrasings of one trajectory are positives of each other in TBC, not negatives."""
+    import tgdt.model.tgdt as tgdt_module
+
+    seen = {}
+    real = tgdt_module.albef_contrastive
+
+    def spy(*args):
+        seen["positives"] = args[6]
+        return real(*args)
+
+    monkeypatch.setattr(tgdt_module, "albef_contrastive", spy)
+    torch.manual_seed(0)
+    model = TGDT(TINY)
+    batch = {**_batch(), "description": ["run at 1", "go 1 m/s", "text 2", "text 3"],
+             "trajectory_description": ["trajectory A", "trajectory A", "trajectory B", "trajectory C"]}
+    model(batch, torch.randn(6, 5, 8), torch.ones(6, 5, dtype=torch.bool), torch.arange(4), torch.tensor([4, 5, 4, 5]))
+    in_batch = seen["positives"][:, :4]
+    assert in_batch[0, 1] == in_batch[1, 0] == 0.5 and in_batch[0, 0] == 0.5  # samples 0 and 1 share the mass
+    assert in_batch[2].tolist() == [0.0, 0.0, 1.0, 0.0]
+    del batch["trajectory_description"]  # without the key: each distinct text is its own trajectory
+    model(batch, torch.randn(6, 5, 8), torch.ones(6, 5, dtype=torch.bool), torch.arange(4), torch.tensor([4, 5, 4, 5]))
+    assert seen["positives"][0, :4].tolist() == [1.0, 0.0, 0.0, 0.0]

@@ -85,7 +85,7 @@ class LanguageBCModule(ZeroShotModule):
     def on_fit_start(self) -> None:
         datamodule = getattr(self.trainer, "datamodule", None)
         if hasattr(datamodule, "descriptions"):
-            self.text_encoder.precompute(datamodule.descriptions(), cache_dir=text_cache_dir())
+            self.text_encoder.precompute(datamodule.descriptions(negatives=False), cache_dir=text_cache_dir())
 
     def sentence_embeddings(self, texts: list[str]) -> torch.Tensor:
         """(N, D) mean-pooled, unit-norm token states of the frozen text encoder, one row per text."""

@@ -70,6 +70,7 @@ class PromptDTModule(DTBaseline):
             options.pop(name)
         super().__init__(**options)
         self._train_prompts: dict[int, dict[str, torch.Tensor]] = {}  # task -> (n, K*, ...) prompts of its trajectories
+        self._test_prompts: dict[tuple, dict[str, np.ndarray]] = {}  # (task, eval_seed, quality) -> its prompt
 
     def _statistics(self):
         c = self.evaluation_context
@@ -101,9 +102,13 @@ class PromptDTModule(DTBaseline):
         mean, std, scale = self._statistics()
         out = {}
         for task in sorted(set(tasks)):
-            episodes = data.few_shot_episodes(task, 10**9, quality=self.hparams.prompt_quality)  # all of them
-            rng = np.random.default_rng([self.hparams.eval_seed, task])
-            out[task] = prompt_of(episodes[int(rng.integers(len(episodes)))], self.hparams.prompt_length, mean, std, scale)
+            key = (task, self.hparams.eval_seed, self.hparams.prompt_quality)
+            if key not in self._test_prompts:  # drawn once: every evaluation of a fit reads the same prompt
+                episodes = data.few_shot_episodes(task, 10**9, quality=self.hparams.prompt_quality)  # all of them
+                rng = np.random.default_rng([self.hparams.eval_seed, task])
+                self._test_prompts[key] = prompt_of(episodes[int(rng.integers(len(episodes)))],
+                                                    self.hparams.prompt_length, mean, std, scale)
+            out[task] = self._test_prompts[key]
         return out
 
     def policy_prefix(self, texts: list[str]):

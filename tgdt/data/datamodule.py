@@ -123,6 +123,8 @@ class SegmentStream(IterableDataset):
             "quality": self.quality_index,
             "episode_return": float(episode.episode_return),
             "description": episode.meta["description"] if variant is None else self.variants[task][episode_index][variant],
+            # what identifies the trajectory for TBC's positives, whichever sentence the sample reads
+            "trajectory_description": episode.meta["description"],
             # a hard negative for TBM: the same task's description of a trajectory of another return
             "same_task_negative": self._other_return_description(task, episode_index, rng),
         }
@@ -355,15 +357,16 @@ class OfflineDataModule(L.LightningDataModule):
             }
         return self._variants[1]
 
-    def descriptions(self) -> list[str]:
+    def descriptions(self, negatives: bool = True) -> list[str]:
         """Every distinct text training reads: the descriptions, and TBM's moved-return negatives.
 
-        A frozen text encoder caches them up front, once, instead of a few per step.
+        A frozen text encoder caches them up front, once, instead of a few per step. ``negatives``
+        False: the descriptions only (for a model without TBM, e.g. language BC).
         """
         own = {e.meta["description"] for eps in self.train_episodes.values() for e in eps}
         if self.hparams.get("text_variety", 0.0) > 0:
             own |= {x for per_task in self.text_variants().values() for per_episode in per_task for x in per_episode}
-        return sorted(own | set(self._stream().negative_descriptions()))
+        return sorted(own | set(self._stream().negative_descriptions())) if negatives else sorted(own)
 
     def val_dataloader(self) -> DataLoader:
         """One batch: the test tasks, all evaluated at once by the module's zero-shot rollout."""

@@ -50,6 +50,9 @@ class TGDTConfig:
     distill_alpha: float = 0.4  # weight of the momentum encoders' soft targets in TBC (ALBEF's alpha)
     init_temperature: float = 0.07
     tbm_anchors: int = 0  # TBM's pairs are built around this many random samples of a batch (0: all of them)
+    # the decoder also reads the text's [CLS] token (the one TBC aligns), through a linear layer added to
+    # every input token. Not in the paper, whose decoder reads the text only by cross-attention; see TGDT.
+    text_summary: bool = False
 
 
 class BehaviourTokens(nn.Module):
@@ -92,6 +95,7 @@ class TextMemory:
     mask: torch.Tensor  # (U, L) True for real tokens
     index: torch.Tensor  # (B,)
     gathered: bool = False  # True: kv and mask already hold one row per sample (U = B, index 0..B-1)
+    summary: torch.Tensor | None = None  # (U, W) the decoder's text-summary input (cfg.text_summary), else None
 
     def layer(self, i: int) -> tuple[tuple[torch.Tensor, torch.Tensor], torch.Tensor]:
         """Layer i's per-sample keys and values ((B, H, L, W/H) each) and key mask (B, L)."""
@@ -100,6 +104,12 @@ class TextMemory:
             return (k, v), self.mask
         return (k[self.index], v[self.index]), self.mask[self.index]
 
+    def sample_summary(self) -> torch.Tensor | None:
+        """Each sample's text summary (B, W), or None when the model reads none."""
+        if self.summary is None:
+            return None
+        return self.summary if self.gathered else self.summary[self.index]
+
     def read_by(self, index: torch.Tensor) -> TextMemory:
         """The same texts, read by other samples: sample j reads text ``index[j]``."""
         return replace(self, index=index)
@@ -107,7 +117,8 @@ class TextMemory:
     def per_sample(self) -> TextMemory:
         """The keys and values gathered once for every sample, for a memory read many times (a rollout)."""
         kv = [(k[self.index], v[self.index]) for k, v in self.kv]
-        return TextMemory(kv, self.mask[self.index], torch.arange(len(self.index), device=self.index.device), gathered=True)
+        return TextMemory(kv, self.mask[self.index], torch.arange(len(self.index), device=self.index.device), gathered=True,
+                          summary=self.sample_summary())
 
 
 def _last_layer_keeps(i: int, layers: int, positions: slice | None) -> slice | None:
@@ -185,6 +196,12 @@ class TGDT(nn.Module):
             Block(w, Attention(w, cfg.heads, cfg.attention_dropout), self.encoders.ffn[i], self.cross[i], dropout=d) for i in range(cfg.layers)
         )
         self.decoder_norm = nn.LayerNorm(w)
+        # cfg.text_summary: the text's [CLS] token as an input of every decoder token. With one head the
+        # decoder's cross-attention spreads over ~130 text tokens of which a word or two tell the tasks
+        # apart, and the DT loss rewards reading them only at an episode's first steps (the state soon
+        # shows where the agent is going); the [CLS] token, which TBC trains to summarise the goal, is
+        # one linear read away.
+        self.text_summary = nn.Linear(w, w) if cfg.text_summary else None
         self.action_head = nn.Sequential(nn.Linear(w, cfg.act_dim), nn.Tanh())
         self.log_temperature = nn.Parameter(torch.tensor(cfg.init_temperature).log())
         self.apply(init_weights)
@@ -205,7 +222,8 @@ class TGDT(nn.Module):
     def text_memory(self, text: torch.Tensor, text_mask: torch.Tensor, index: torch.Tensor | None = None) -> TextMemory:
         """The cross-attention layers' keys and values of text tokens (U, L, W); sample j reads ``index[j]``."""
         index = torch.arange(len(text), device=text.device) if index is None else index
-        return TextMemory([cross.keys_values(text) for cross in self.cross], text_mask, index)
+        summary = self.text_summary(text[:, 0]) if self.text_summary is not None else None  # (U, W)
+        return TextMemory([cross.keys_values(text) for cross in self.cross], text_mask, index, summary=summary)
 
     # ---- decoder: actions ---------------------------------------------------------------------
     def decode(
@@ -219,6 +237,9 @@ class TGDT(nn.Module):
         if isinstance(text, torch.Tensor):
             text = self.text_memory(text, text_mask)
         x, mask = self.encoders.tokens(batch)  # (B, 3K, W), no [CLS]
+        summary = text.sample_summary() if text is not None else None
+        if summary is not None:  # cfg.text_summary
+            x = x + summary[:, None]
         t = x.shape[1]
         # the state token of each step predicts its action: the last layer computes those only
         states = slice(t - 2, t - 1) if last_only else slice(1, t, 3)
@@ -256,7 +277,8 @@ class TGDT(nn.Module):
         text_feat = text_feat_u[text_index]
         if use_tbc or use_tbm:
             _, behaviour_feat = self.encoders.encode_behaviour(batch, cls_only=True)
-            ids = description_ids(batch["description"]).to(text_feat.device)
+            # TBC's positives: the pairs of one trajectory (ALBEF's image ids), however its text is phrased
+            ids = description_ids(batch.get("trajectory_description", batch["description"])).to(text_feat.device)
             sim_b2t = behaviour_feat @ text_feat.t() / self.temperature  # (B, B), in-batch, for TBM sampling
             if use_tbc:
                 out["loss_tbc"], out["recall_t2b"] = self.tbc_loss(
@@ -447,5 +469,10 @@ def masked_action_mse(predicted: torch.Tensor, target: torch.Tensor, mask: torch
 
 
 def description_ids(descriptions: list[str]) -> torch.Tensor:
-    """A stable id per distinct description: TBC's positives are a trajectory and its own description."""
+    """A stable id per distinct description: TBC's positives are a trajectory and its own description.
+
+    Called on each sample's templated description (``trajectory_description``): a trajectory read
+    in another phrasing (``data.text_variety``) keeps its id, so its sentences are never each other's
+    negatives; trajectories with the same templated description, which no text can tell apart, share one.
+    """
     return torch.tensor([zlib.crc32(d.encode()) for d in descriptions], dtype=torch.long)
