@@ -71,6 +71,46 @@ def test_text_encoder_accepts_a_local_folder_and_refuses_an_unknown_hub_id(text_
         PretrainedTextEncoder("not-a-user/not-a-model")
 
 
+def test_digits_reach_the_encoder_one_token_each_and_are_cached_apart(text_module, tmp_path):
+    from tgdt.model.text_encoder import PretrainedTextEncoder, split_digits
+
+    assert split_digits("walk at 105 degrees, return 398.3 in 1000 steps") == "walk at 1 0 5 degrees, return 3 9 8.3 in 1 0 0 0 steps"
+    plain, digits = text_module.text_encoder, PretrainedTextEncoder(digits=True)
+    text = "walk in the direction of around 105 degrees"
+    assert "105" in plain.tokenizer.tokenize(text)  # WordPiece keeps it whole: the reason for the switch
+    _, mask_plain = plain._encode([text])
+    states, mask = digits._encode([text])
+    assert int(mask.sum()) == int(mask_plain.sum()) + 2  # "1", "0", "5" instead of "105"
+    digits.precompute([text], cache_dir=tmp_path)
+    plain_copy = PretrainedTextEncoder()
+    plain_copy.precompute([text], cache_dir=tmp_path)
+    assert len(list(tmp_path.glob("*.pt"))) == 2  # one cache file each: never the other's states
+    torch.testing.assert_close(digits([text])[0][0, : int(mask.sum())], states[0].to(torch.float16).float())
+
+
+def test_number_features_mark_each_numbers_tokens_with_its_value(tmp_path):
+    from tgdt.model.text_encoder import NUMBER_FEATURES, PretrainedTextEncoder, number_features, split_digits
+
+    f = number_features(torch.tensor([100.0, 105.0, 237.0, float("nan")]))
+    assert f.shape == (4, NUMBER_FEATURES) and torch.equal(f[3], torch.zeros(NUMBER_FEATURES))
+    assert (f[0] - f[1]).norm() < (f[0] - f[2]).norm()  # near numbers read alike
+    for digits in (False, True):
+        enc = PretrainedTextEncoder(numbers=True, digits=digits)
+        text = "walk at around 105 degrees for a return of -4512.3"
+        states, _ = enc._encode([text])
+        assert states.shape[-1] == enc.width == enc.model.config.hidden_size + NUMBER_FEATURES
+        seen = split_digits(text) if digits else text
+        batch = enc.tokenizer([seen], return_offsets_mapping=True, return_tensors="pt")
+        tokens = enc.tokenizer.convert_ids_to_tokens(batch["input_ids"][0])
+        flagged = [t for t, on in zip(tokens, states[0, :, -NUMBER_FEATURES].tolist()) if on]
+        assert "".join(flagged).replace("##", "") == "105-4512.3", (digits, flagged)  # every token of each number
+        values = enc.token_values([seen], batch["offset_mapping"])
+        assert sorted(set(values[~values.isnan()].tolist())) == [-4512.3, 105.0]
+    enc.precompute([text], cache_dir=tmp_path)
+    PretrainedTextEncoder(digits=True).precompute([text], cache_dir=tmp_path)
+    assert len(list(tmp_path.glob("*.pt"))) == 2  # cached apart from the same encoder without number features
+
+
 BENCHMARKS = ("cheetah_dir", "cheetah_vel", "ant_dir", "ml10", "ml45")
 
 

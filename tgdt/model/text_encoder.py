@@ -12,6 +12,7 @@ cached: training re-reads the same few hundred descriptions thousands of times. 
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import torch
@@ -22,6 +23,39 @@ TEXT_CACHE = "~/.cache/tgdt/text"  # default on-disk cache of a frozen encoder's
 # The templated descriptions are 84-136 MiniLM tokens; every one must reach the encoder whole (the
 # return it quotes comes last). A text is cut only at the encoder's own limit (MiniLM: 512
 # positions), with a warning.
+_BETWEEN_DIGITS = re.compile(r"(?<=\d)(?=\d)")
+
+
+# number features (``numbers=True``): a number's tokens also carry sin/cos of its value at these periods
+NUMBER_PERIODS = (0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0)
+NUMBER_FEATURES = 1 + 2 * len(NUMBER_PERIODS)  # an "is a number" channel, then sin and cos per period
+_NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
+_SPLIT_NUMBER = re.compile(r"-?\d(?: ?\d)*(?:\.\d(?: ?\d)*)?")  # the same, once split_digits spaced it
+
+
+def number_features(values: torch.Tensor) -> torch.Tensor:
+    """(...,) values, NaN where a token is no number -> (..., NUMBER_FEATURES); zeros for NaN.
+
+    Sines and cosines of the value at periods from 0.1 to 10^4 (a transformer's positional code, over
+    the number line): 100 and 105 get nearby features at the long periods, as a task parameter given
+    to the oracle does, where their WordPiece tokens are unrelated.
+    """
+    periods = torch.tensor(NUMBER_PERIODS, dtype=torch.float64)
+    v = values.to(torch.float64)
+    is_number = ~torch.isnan(v)
+    angle = 2 * torch.pi * torch.nan_to_num(v)[..., None] / periods  # (..., P)
+    out = torch.cat([is_number[..., None].double(), angle.sin(), angle.cos()], -1)
+    return (out * is_number[..., None]).float()
+
+
+def split_digits(text: str) -> str:
+    """``text`` with a space between adjacent digits: "105 degrees" -> "1 0 5 degrees".
+
+    WordPiece keeps small numbers whole ("105", "237" are one token each, unrelated to each other), so a
+    model trained on 45 angles has nothing to interpolate an unseen one from; one token per digit (as
+    LLaMA's tokenizer splits numbers) makes a number a composition the text layers can learn.
+    """
+    return _BETWEEN_DIGITS.sub(" ", text)
 
 
 def resolve_text_encoder(name: str) -> str:
@@ -48,7 +82,13 @@ def resolve_text_encoder(name: str) -> str:
 class PretrainedTextEncoder(nn.Module):
     """``texts -> (token states (B, L, D), mask (B, L))`` of a pretrained BERT-like encoder."""
 
-    def __init__(self, name: str = DEFAULT_TEXT_ENCODER, trainable_layers: int = 0):
+    def __init__(self, name: str = DEFAULT_TEXT_ENCODER, trainable_layers: int = 0, digits: bool = False,
+                 numbers: bool = False):
+        """``digits``: numbers reach the encoder one token per digit (:func:`split_digits`).
+
+        ``numbers``: each token state gets NUMBER_FEATURES more channels, :func:`number_features` of the
+        value of the number it is part of (zeros elsewhere); ``width`` counts them.
+        """
         super().__init__()
         from transformers import AutoModel, AutoTokenizer
 
@@ -58,9 +98,11 @@ class PretrainedTextEncoder(nn.Module):
         model = AutoModel.from_pretrained(path)
         # BLIP models wrap a BERT-like text encoder (text_encoder in the ITM model, text_model in BlipModel)
         self.model = getattr(model, "text_encoder", None) or getattr(model, "text_model", None) or model
-        self.width = self.model.config.hidden_size
+        self.numbers = bool(numbers)
+        self.width = self.model.config.hidden_size + (NUMBER_FEATURES if self.numbers else 0)
         self.max_tokens = int(getattr(self.model.config, "max_position_embeddings", 512))
         self.trainable_layers = trainable_layers
+        self.digits = bool(digits)
         for p in self.model.parameters():
             p.requires_grad_(False)
         if trainable_layers:
@@ -124,6 +166,8 @@ class PretrainedTextEncoder(nn.Module):
             import hashlib
 
             head = [str(self.identity()["weights_sha256"]), f"max_tokens={self.max_tokens}"]
+            head += ["split_digits"] if self.digits else []  # (the key of a cache made without these is unchanged)
+            head += [f"numbers={NUMBER_PERIODS}"] if self.numbers else []
             key = hashlib.sha256("\n".join([*head, *missing]).encode()).hexdigest()[:24]
             path = Path(cache_dir).expanduser() / f"{key}.pt"
             if path.is_file():
@@ -154,10 +198,32 @@ class PretrainedTextEncoder(nn.Module):
 
     def _encode(self, texts: list[str]) -> tuple[torch.Tensor, torch.Tensor]:
         device = next(self.model.parameters()).device
+        if self.digits:
+            texts = [split_digits(t) for t in texts]
         self._warn_if_truncated(texts)
-        batch = self.tokenizer(texts, padding=True, truncation=True, max_length=self.max_tokens, return_tensors="pt").to(device)
+        batch = self.tokenizer(texts, padding=True, truncation=True, max_length=self.max_tokens, return_tensors="pt",
+                               return_offsets_mapping=self.numbers)
+        offsets = batch.pop("offset_mapping", None)
+        batch = batch.to(device)
         states = self.model(input_ids=batch["input_ids"], attention_mask=batch["attention_mask"]).last_hidden_state
+        if self.numbers:
+            values = self.token_values(texts, offsets)  # (B, L)
+            states = torch.cat([states, number_features(values).to(states)], -1)
         return states, batch["attention_mask"].bool()
+
+    def token_values(self, texts: list[str], offsets: torch.Tensor) -> torch.Tensor:
+        """(B, L) the value of the number each token belongs to (NaN: no number), from the tokens' character spans."""
+        pattern = _SPLIT_NUMBER if self.digits else _NUMBER
+        values = torch.full(offsets.shape[:2], float("nan"), dtype=torch.float64)
+        for i, text in enumerate(texts):
+            spans = [(m.start(), m.end(), float(m.group().replace(" ", ""))) for m in pattern.finditer(text)]
+            for j, (a, b) in enumerate(offsets[i].tolist()):
+                if b > a:  # special and padding tokens span nothing
+                    for start, end, value in spans:
+                        if a < end and b > start:
+                            values[i, j] = value
+                            break
+        return values
 
     def _warn_if_truncated(self, texts: list[str]) -> None:
         lengths = [len(ids) for ids in self.tokenizer(texts, add_special_tokens=True)["input_ids"]]
