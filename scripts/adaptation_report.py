@@ -26,7 +26,8 @@ def main() -> None:
     args = p.parse_args()
     from tgdt.utils.io import write_text_atomic
 
-    report, lines = {}, ["| benchmark | setting | seeds | return per seed | mean | std | success |", "|---|---|---|---|---|---|---|"]
+    report, lines = {}, ["| benchmark | setting | lr, steps | seeds | return per seed | mean | std | success |",
+                         "|---|---|---|---|---|---|---|---|"]
     for bench_dir in sorted(p for p in Path(args.runs).iterdir() if p.is_dir()):
         settings: dict[str, dict[int, dict]] = {}
         for path in sorted(bench_dir.glob("seed*/*.json")):
@@ -43,7 +44,10 @@ def main() -> None:
             entry[name] = v
             per_seed = ", ".join(f"{x:.1f}" for x in v["seeds"].values())
             success = f"{v['success_mean']:.0%}" if "success_mean" in v else ""
-            lines.append(f"| {bench_dir.name} | {_label(name)} | {len(runs)} | {per_seed} | {v['mean']:.1f} | {v['std']:.1f} | {success} |")
+            a = v["adaptation"]
+            tuning = "" if name == "share_0" else f"{a['lr']:g}, {a['steps']}"
+            lines.append(f"| {bench_dir.name} | {_label(name)} | {tuning} | {len(runs)} | {per_seed} | {v['mean']:.1f} "
+                         f"| {v['std']:.1f} | {success} |")
         zero = entry.get("share_0")
         for name, v in entry.items():
             if name.startswith("few-shot") and zero:
