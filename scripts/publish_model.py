@@ -49,6 +49,11 @@ def main() -> None:
     publish(Path(args.runs), args.seed, zoo)
 
 
+def _extra(run: Path) -> str:
+    """The options the run added to its config (``EXTRA`` of scripts/acceptance_runs.sh, kept in done.json)."""
+    return json.loads((run / "done.json").read_text()).get("extra", "") if (run / "done.json").exists() else ""
+
+
 def publish(runs: Path, seed: int, zoo: Path) -> None:
     import torch
 
@@ -92,7 +97,8 @@ def publish(runs: Path, seed: int, zoo: Path) -> None:
     entry = {
         "folder": f"tgdt/{name}", "benchmark": benchmark, "quality": quality,
         "data_registry_version": tgdt_zoo.registry_version(load_family(benchmark)),
-        "trained_by": f"tgdt fit --config conf/{benchmark}.yaml --seed_everything {seed}",
+        "trained_by": " ".join(filter(None, [f"tgdt fit --config conf/{benchmark}.yaml --seed_everything {seed}",
+                                             _extra(runs / f"seed{seed}")])),
         "source_checkpoint_step": int(torch.load(ckpt, map_location="cpu", weights_only=False)["global_step"]),
         "zero_shot_target": target,
         "zero_shot": {"episodes_per_task": seeds[seed]["episodes_per_task"], "eval_seed": seeds[seed]["seed"],
