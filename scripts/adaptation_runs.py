@@ -25,6 +25,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 SETTINGS = ("share:0", "share:1", "share:2", "share:4", "share:8", "few-shot:1", "few-shot:5")
 # few-shot's AdamW rate per benchmark, chosen on its val_tasks checkpoint (conf/README.md, "Adaptation
 # settings"); data sharing and the others take --lr
+LR = 1e-4
 FEW_SHOT_LR = {"ant_dir": 5e-4}
 
 
@@ -36,7 +37,7 @@ def main() -> None:
     p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     p.add_argument("--settings", nargs="+", default=list(SETTINGS))
     p.add_argument("--steps", type=int, default=200)
-    p.add_argument("--lr", type=float, default=None, help="AdamW rate (default: 1e-4; few-shot: FEW_SHOT_LR where set)")
+    p.add_argument("--lr", type=float, default=None, help="AdamW rate (default: LR; few-shot: FEW_SHOT_LR where set)")
     p.add_argument("--target", default="model", help="what an adapted copy asks for (tgdt adapt --target)")
     p.add_argument("--quality", default=None, help="data the adaptation episodes come from (default: the model's)")
     p.add_argument("--tag", default="", help="suffix of the JSON names (for comparing fine-tuning settings)")
@@ -63,7 +64,7 @@ def main() -> None:
                 if module is None:
                     module = load_with_config_target(ckpts[-1])
                 start = time.perf_counter()
-                lr = args.lr if args.lr is not None else FEW_SHOT_LR.get(benchmark, 1e-4) if strategy == "few-shot" else 1e-4
+                lr = args.lr if args.lr is not None else FEW_SHOT_LR.get(benchmark, LR) if strategy == "few-shot" else LR
                 result = adapt(module, strategy, k=int(n) if strategy == "share" else 0,
                                episodes=int(n) if strategy == "few-shot" else 1, steps=args.steps, lr=lr,
                                seed=seed, target=args.target if strategy == "few-shot" or n != "0" else "model",
