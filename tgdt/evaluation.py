@@ -10,7 +10,6 @@ batched policy call per step.
 
 from __future__ import annotations
 
-import gc
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +18,7 @@ from typing import Callable, Mapping, Protocol, Sequence
 import numpy as np
 
 from tgdt.tasks import TaskStats, TaskSuite, describe_test_task
+from tgdt.utils.memory import release_memory
 
 
 @dataclass(frozen=True)
@@ -144,7 +144,7 @@ def _rollout(make_policy, suite: TaskSuite, slots, seed: int, progress: bool) ->
             bar()
     envs.close()
     del envs, policy
-    gc.collect()  # free this wave's simulators before the next wave builds its own
+    release_memory()  # free this wave's simulators before the next wave builds its own
     out = {"return": returns, "length": lengths}
     if metaworld:
         out.update(success=success, time_to_success=first_success)
