@@ -4,8 +4,10 @@
         runs/acceptance/cheetah_vel/full/seed*/version_0/checkpoints/last.ckpt
 
 Each checkpoint is evaluated twice through ``TGDTModule.zero_shot`` (its test tasks, 50 episodes
-each, the same reset seeds): fp32, then with ``torch.autocast("cpu", dtype=torch.bfloat16)`` (what
-``--trainer.precision bf16-mixed`` does in ``tgdt test``), timing both.
+each, the same reset seeds): fp32, then with ``eval_precision = "bf16"`` (the rollouts under
+``torch.autocast("cpu", dtype=torch.bfloat16)``, what ``--model.eval_precision bf16`` does), timing
+both. The precision is set on the module, not by an autocast around the call: ``zero_shot`` opens
+its own autocast, which would switch an outer one off.
 """
 
 from __future__ import annotations
@@ -38,9 +40,9 @@ def main() -> None:
         module = TGDTModule.from_checkpoint(path)
         row = {"checkpoint": path}
         for precision in ("fp32", "bf16"):
+            module.hparams.eval_precision = "bf16" if precision == "bf16" else "32"  # zero_shot's own autocast
             start = time.perf_counter()
-            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
-                result = module.zero_shot(episodes=args.episodes)
+            result = module.zero_shot(episodes=args.episodes)
             row[f"seconds_{precision}"] = time.perf_counter() - start
             row[f"mean_return_{precision}"] = result["mean_return"]
         rows.append(row)

@@ -53,8 +53,8 @@ def worker(benchmark: str, steps: int, root: str) -> dict:
 
     threading.Thread(target=sample, daemon=True).start()
 
-    import tgdt.data.datamodule as datamodule
-    import tgdt.evaluation as evaluation
+    from tgdt import evaluation
+    from tgdt.data import datamodule
 
     def in_phase(owner, name: str, inside: str, after: str) -> None:
         function = getattr(owner, name)

@@ -13,7 +13,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 
-def section(speed: dict, bf16: dict | None) -> str:
+def section(speed: dict, bf16: dict[str, dict], memory: dict[str, dict]) -> str:
     t, e, x = speed["training_steps_per_s"], speed["zero_shot_evaluation"], speed.get("speedup", {})
     machine = speed["machine"]
     lines = [
@@ -48,16 +48,41 @@ def section(speed: dict, bf16: dict | None) -> str:
                      f"{u['estimate_s']:.0f} | |")
     if x:
         lines += ["", "Speed-ups: " + ", ".join(f"{k.replace('_', ' ')} {v:.2f}x" for k, v in x.items()) + "."]
-    if bf16:
+    for benchmark, b in bf16.items():
         lines += [
             "",
-            f"bf16 inference on {len(bf16['checkpoints'])} trained Cheetah-vel checkpoints "
-            f"(`bench/results/bf16_inference_cheetah_vel.json`, {bf16['machine']['threads']} threads): zero-shot return "
-            f"{bf16['fp32_mean_std'][0]:.1f} +- {bf16['fp32_mean_std'][1]:.1f} in fp32 against "
-            f"{bf16['bf16_mean_std'][0]:.1f} +- {bf16['bf16_mean_std'][1]:.1f} in bf16 (mean absolute difference per "
-            f"checkpoint {bf16['mean_abs_difference']:.1f}), {bf16['speedup']:.2f}x faster.",
+            f"bf16 inference on {len(b['checkpoints'])} trained {benchmark} checkpoints "
+            f"(`bench/results/bf16_inference_{benchmark}.json`, {b['machine']['threads']} threads): zero-shot return "
+            f"{b['fp32_mean_std'][0]:.1f} +- {b['fp32_mean_std'][1]:.1f} in fp32 against "
+            f"{b['bf16_mean_std'][0]:.1f} +- {b['bf16_mean_std'][1]:.1f} in bf16 (mean absolute difference per "
+            f"checkpoint {b['mean_abs_difference']:.1f}), {b['speedup']:.2f}x faster.",
         ]
+    if memory:
+        lines += ["", memory_table(memory)]
     return "\n".join(lines)
+
+
+def memory_table(memory: dict[str, dict]) -> str:
+    """Peak resident memory of each benchmark's fit, from bench/bench_memory.py's JSONs."""
+    lines = []
+    for name, m in memory.items():
+        machine = m["machine"]
+        lines += [
+            f"Peak resident memory (`bench/results/{name}`, revision {m['revision']}; {machine['processor']}, "
+            f"{machine['cpu_count']} cores, {machine['threads']} thread): `tgdt fit --config conf/<benchmark>.yaml` "
+            f"with {m['steps']} training steps and its two zero-shot evaluations (all test tasks x 50 episodes) "
+            f"at steps {m['steps'] // 2} and {m['steps']}; the phases' peaks are sampled every 0.2 s.",
+            "",
+            "| benchmark | peak of the fit | start (Python, torch, MiniLM) | data loaded | training (text cache, steps) | each evaluation | wall |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for benchmark, b in m["benchmarks"].items():
+            p = b["peak_by_phase_mb"]
+            evaluations = " / ".join(f"{v:.0f}" for v in b["evaluation_peaks_mb"])
+            lines.append(f"| {benchmark} | **{b['peak_mb']:.0f} MB** | {p.get('start', 0):.0f} | {p.get('data', 0):.0f} | "
+                         f"{p.get('training', 0):.0f} | {evaluations} | {b['wall_s'] / 60:.0f} min |")
+        lines.append("")
+    return "\n".join(lines).rstrip("\n")
 
 
 def main() -> None:
@@ -65,9 +90,11 @@ def main() -> None:
     parser.add_argument("--readme", action="store_true", help="write the section into README.md")
     args = parser.parse_args()
     speed = json.loads((REPO / "bench/results/cheetah_vel_cpu.json").read_text())
-    bf16_path = REPO / "bench/results/bf16_inference_cheetah_vel.json"
-    bf16 = json.loads(bf16_path.read_text()) if bf16_path.is_file() else None
-    text = section(speed, bf16)
+    results = REPO / "bench/results"
+    bf16 = {p.stem.removeprefix("bf16_inference_"): json.loads(p.read_text())
+            for p in sorted(results.glob("bf16_inference_*.json"))}
+    memory = {p.name: json.loads(p.read_text()) for p in sorted(results.glob("memory_*.json"))}
+    text = section(speed, bf16, memory)
     if not args.readme:
         print(text)
         return

@@ -115,14 +115,12 @@ def _hf_rate(module, batches) -> float:
 
 
 def measure_evaluation(threads: int, episodes: int, bf16: bool) -> dict:
-    import torch
-
     module, _ = _setup(threads)
     module.eval()
     _warm_up_imports()
+    module.hparams.eval_precision = "bf16" if bf16 else "32"  # zero_shot's own autocast (an outer one it would switch off)
     start = time.perf_counter()
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-        result = module.zero_shot(episodes=episodes)
+    result = module.zero_shot(episodes=episodes)
     seconds = time.perf_counter() - start
     return {"batched_s": seconds, "tasks": len(result["tasks"]), "episodes_per_task": episodes,
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
