@@ -120,6 +120,8 @@ def _fit_argv(tmp_path, *options):
         (["--model.eval_episodes", "0"], "eval_episodes must be a positive integer, got 0"),
         (["--model.eval_seed", "-1"], "eval_seed must be an integer >= 0, got -1"),
         (["--model.eval_precision", "16"], "eval_precision must be '32' or 'bf16', got '16'"),
+        (["--model.ema_decay", "1"], "ema_decay must be 0 (no averaging) or a decay in (0, 1), e.g. 0.995, got 1.0"),
+        (["--model.ema_decay=-0.5"], "ema_decay must be 0 (no averaging) or a decay in (0, 1), e.g. 0.995, got -0.5"),
         (["--model.eval_max_envs", "0"], "eval_max_envs must be null (every episode at once) or a positive integer, got 0"),
         (["--model.eval_tasks", "[]"], "eval_tasks must be null (every test task) or a non-empty list"),
         (["--model.eval_tasks", "[999]"], "eval_tasks must be test tasks of cheetah_vel ([2, 7, 15, 23, 26]), got [999]"),

@@ -190,3 +190,71 @@ def test_each_process_of_a_multi_process_run_draws_its_own_segments(monkeypatch)
 
     assert torch.equal(first(0), first(0))  # seeded
     assert not torch.equal(first(0), first(1))  # rank 1 draws other segments than rank 0
+
+
+class _Raw(L.Callback):
+    """Records the raw trained weights after every optimiser step, and what validation evaluates."""
+
+    def __init__(self):
+        self.raw, self.validated = [], []
+
+    def on_train_batch_end(self, trainer, module, *args):
+        self.raw.append([p.detach().clone() for p in module.parameters() if p.requires_grad])
+
+
+def _expected_average(raw, decay):
+    average = [p.clone() for p in raw[0]]
+    for n, params in enumerate(raw):
+        d = min(decay, (1 + n) / (10 + n))
+        average = [d * a + (1 - d) * p for a, p in zip(average, params)]
+    return average
+
+
+def test_weight_averaging_is_validated_saved_and_resumed_from_the_raw_weights(text_module, tmp_path):
+    from lightning.pytorch.callbacks import ModelCheckpoint
+
+    torch.manual_seed(0)
+    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, lr=1e-2, ema_decay=0.5)
+    module.text_encoder = text_module.text_encoder
+    module.evaluation_context = {"benchmark": "cheetah_vel"}  # what a checkpoint needs; nothing is evaluated
+    raw, validated = _Raw(), []
+    module.validation_step = lambda batch, batch_idx: validated.append(
+        [p.detach().clone() for p in module.parameters() if p.requires_grad])
+    trainer = L.Trainer(max_steps=4, logger=False, enable_progress_bar=False, enable_model_summary=False,
+                        accelerator="cpu", val_check_interval=2, check_val_every_n_epoch=None, num_sanity_val_steps=0,
+                        callbacks=[raw, ModelCheckpoint(dirpath=tmp_path, save_last=True, save_top_k=0)])
+    trainer.fit(module, DataLoader(_stream(), batch_size=6), val_dataloaders=[0])
+    average = _expected_average(raw.raw, 0.5)
+    trained = [p.detach() for p in module.parameters() if p.requires_grad]
+    assert not all(torch.allclose(a, b) for a, b in zip(average, raw.raw[-1]))  # the average is not the last step
+    assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(trained, average))  # the fit ends holding the average
+    # validation at step 2 evaluated the average of steps 1-2, and training went on from the raw weights
+    assert len(validated) == 2
+    assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(validated[0], _expected_average(raw.raw[:2], 0.5)))
+    # the checkpoint: the average is the model (what test, adapt and the zoo load), the raw weights beside it
+    saved = TGDTModule.from_checkpoint(tmp_path / "last.ckpt")
+    loaded = [p.detach() for p in saved.parameters() if p.requires_grad]
+    assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(loaded, average))
+    # a resumed fit starts from the raw weights of its last step
+    resumed = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, lr=1e-2, ema_decay=0.5)
+    resumed.text_encoder = text_module.text_encoder
+    starts = []
+
+    class Start(L.Callback):
+        def on_train_start(self, trainer, module):
+            starts.append([p.detach().clone() for p in module.parameters() if p.requires_grad])
+
+    L.Trainer(max_steps=5, logger=False, enable_progress_bar=False, enable_model_summary=False, accelerator="cpu",
+              enable_checkpointing=False, callbacks=[Start()], limit_val_batches=0).fit(
+        resumed, DataLoader(_stream(), batch_size=6), ckpt_path=tmp_path / "last.ckpt")
+    assert all(torch.allclose(a, b) for a, b in zip(starts[0], raw.raw[-1]))
+
+
+def test_without_weight_averaging_the_fit_ends_on_its_last_step(text_module):
+    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, lr=1e-2)
+    module.text_encoder = text_module.text_encoder
+    raw = _Raw()
+    L.Trainer(max_steps=3, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+              enable_model_summary=False, accelerator="cpu", callbacks=[raw]).fit(module, DataLoader(_stream(), batch_size=6))
+    trained = [p.detach() for p in module.parameters() if p.requires_grad]
+    assert all(torch.equal(a, b) for a, b in zip(trained, raw.raw[-1]))

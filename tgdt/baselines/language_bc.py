@@ -64,7 +64,7 @@ class LanguageBCModule(ZeroShotModule):
                  weight_decay: float = 1e-4, warmup_steps: int = 10_000, lr_schedule: str = "constant",
                  min_lr_ratio: float = 0.1, eval_episodes: int = 50, eval_seed: int = 0,
                  eval_max_envs: int | None = None, eval_precision: str = "32", eval_tasks: list[int] | None = None,
-                 zero_shot_target: str = "expert_mean"):
+                 zero_shot_target: str = "expert_mean", ema_decay: float = 0.0):
         """
         Args:
             context_length: the data module's segment length (each real step is one training sample).

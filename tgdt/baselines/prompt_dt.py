@@ -56,7 +56,7 @@ class PromptDTModule(DTBaseline):
                  warmup_steps: int = 10_000, lr_schedule: str = "constant", min_lr_ratio: float = 0.1,
                  eval_episodes: int = 50, eval_seed: int = 0, eval_max_envs: int | None = None,
                  eval_precision: str = "32", eval_tasks: list[int] | None = None,
-                 zero_shot_target: str = "expert_mean"):
+                 zero_shot_target: str = "expert_mean", ema_decay: float = 0.0):
         """
         Args:
             prompt_length: K*, the prompt's steps (Prompt-DT: 5).

@@ -56,6 +56,8 @@ def check_options(options: dict) -> None:
 
     if options.get("decoder_tokens", "shared") not in DECODER_TOKENS:
         fail("decoder_tokens", "'shared' or 'own'")
+    if not (number(options.get("ema_decay", 0.0)) and 0 <= options.get("ema_decay", 0.0) < 1):
+        fail("ema_decay", "0 (no averaging) or a decay in (0, 1), e.g. 0.995")
     if options["eval_precision"] not in ("32", "bf16"):
         fail("eval_precision", "'32' or 'bf16'")
     if options["zero_shot_target"] not in ZERO_SHOT_TARGETS:

@@ -99,6 +99,7 @@ class TGDTModule(
         eval_precision: str = "32",
         eval_tasks: list[int] | None = None,
         zero_shot_target: str = "expert_mean",
+        ema_decay: float = 0.0,
     ):
         """
         Args:
@@ -139,6 +140,10 @@ class TGDTModule(
                 expected return; the paper's reading) or a statistic of the data trained on,
                 "data_mean", "data_q75", "data_q90", "data_max". Chosen per benchmark on val_tasks
                 (conf/README.md).
+            ema_decay: 0 (the paper) or the decay of an exponential moving average of the weights,
+                e.g. 0.995 (~200 steps): validation evaluates the average, the checkpoint gives it
+                to test, adapt and the zoo, and training goes on from the raw weights
+                (:class:`tgdt.model.zero_shot.ZeroShotModule`).
         """
         check_options(locals())  # every bad value in one line, before anything is built
         super().__init__()

@@ -15,7 +15,7 @@ A subclass builds its network, computes its loss in ``training_step`` and says h
 ``make_policy(texts, target_returns)`` returns a batched policy (``reset()``, ``act(obs, rewards)``).
 Its ``__init__`` takes the options every model has: ``lr``, ``weight_decay``, ``warmup_steps``,
 ``lr_schedule``, ``min_lr_ratio``, ``eval_episodes``, ``eval_seed``, ``eval_max_envs``,
-``eval_precision``, ``eval_tasks``, ``zero_shot_target`` (see :class:`tgdt.model.lightning.TGDTModule`).
+``eval_precision``, ``eval_tasks``, ``zero_shot_target``, ``ema_decay`` (see :class:`tgdt.model.lightning.TGDTModule`).
 """
 
 from __future__ import annotations
@@ -169,6 +169,61 @@ class ZeroShotModule(L.LightningModule):
             print(f"\n[step {self.global_step}] " + format_result(result), flush=True)
             write_result(result, folder / "zero_shot" / f"{split}_step{self.global_step}.json")
 
+    # ---- weight averaging (``ema_decay`` > 0) -------------------------------------------------
+    # An exponential moving average of the trained weights (Polyak averaging) is what validation
+    # evaluates and what a checkpoint gives to test, adapt and the zoo; training goes on from the raw
+    # weights. Only the trained parameters are averaged: the momentum encoders and queues are buffers
+    # or EMAs of their own, and the frozen text encoder does not change. (Lightning's
+    # ``EMAWeightAveraging`` averages a deep copy of the whole module: here that would copy the frozen
+    # MiniLM and its text cache, hundreds of MB, and average the queues.) The first updates use
+    # ``min(ema_decay, (1 + n) / (10 + n))`` after n updates, so the random initialisation fades fast.
+    _ema: list[torch.Tensor] | None = None
+    _ema_updates: int = 0
+
+    def _averaged(self) -> list[tuple[str, torch.nn.Parameter]]:
+        return [(name, p) for name, p in self.named_parameters() if p.requires_grad]
+
+    def _state_names(self) -> list[list[str]]:
+        """Every state_dict name of each averaged parameter: a shared layer (TG-DT's FFN) has several."""
+        names: dict[int, list[str]] = {}
+        for name, p in self.named_parameters(remove_duplicate=False):
+            names.setdefault(id(p), []).append(name)
+        return [names[id(p)] for _, p in self._averaged()]
+
+    def _averaging(self) -> bool:
+        return bool(self.hparams.get("ema_decay", 0.0)) and self.finetuning is None
+
+    def on_train_batch_end(self, outputs, batch, batch_idx: int) -> None:
+        if not self._averaging():
+            return
+        params = [p.detach() for _, p in self._averaged()]
+        if self._ema is None:
+            self._ema, self._ema_updates = [p.clone() for p in params], 0
+        decay = min(float(self.hparams.ema_decay), (1 + self._ema_updates) / (10 + self._ema_updates))
+        torch._foreach_lerp_(self._ema, params, 1.0 - decay)
+        self._ema_updates += 1
+
+    def _swap_average(self) -> None:
+        """Exchange the raw weights and their average (called in pairs: before and after an evaluation)."""
+        if self._ema is None:
+            return
+        with torch.no_grad():
+            for (_, p), average in zip(self._averaged(), self._ema):
+                raw = p.detach().clone()
+                p.copy_(average)
+                average.copy_(raw)
+
+    def on_validation_epoch_start(self) -> None:
+        self._swap_average()
+
+    def on_validation_epoch_end(self) -> None:
+        self._swap_average()
+
+    def on_train_end(self) -> None:
+        if self._ema is not None:  # the fit ends holding the average, as its last checkpoint does
+            self._swap_average()
+            self._ema = None
+
     # ---- what a checkpoint keeps ------------------------------------------------------------
     # A model with a pretrained ``text_encoder`` (tgdt.model.text_encoder) that stays frozen does not
     # store its weights (~90 MB that ship with its package); loading checks the installed one is the
@@ -176,6 +231,12 @@ class ZeroShotModule(L.LightningModule):
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         checkpoint["tgdt"] = {"evaluation_context": self.evaluation_context,
                               "module": f"{type(self).__module__}.{type(self).__qualname__}"}
+        if self._ema is not None:  # the average is the model; the raw weights stay beside it for a resumed fit
+            state = checkpoint["state_dict"]
+            checkpoint["tgdt"]["raw_weights"] = {name: state[name] for name, _ in self._averaged()}
+            checkpoint["tgdt"]["ema_updates"] = self._ema_updates
+            for names, average in zip(self._state_names(), self._ema):
+                state.update({name: average.detach().clone() for name in names})
         encoder = getattr(self, "text_encoder", None)
         if encoder is not None:
             checkpoint["tgdt"]["text_encoder"] = encoder.identity()
@@ -188,6 +249,14 @@ class ZeroShotModule(L.LightningModule):
         if saved is None:
             raise ValueError("not a tgdt checkpoint: it has no 'tgdt' entry (evaluation context, text encoder)")
         self.evaluation_context = saved["evaluation_context"]
+        raw = saved.get("raw_weights")
+        if raw is not None and self._trainer is not None and self.trainer.state.fn == "fit":
+            # a resumed fit trains on from the raw weights and keeps averaging; anything else loads the average
+            state = checkpoint["state_dict"]
+            self._ema = [state[name].clone() for name, _ in self._averaged()]
+            self._ema_updates = int(saved.get("ema_updates", 0))
+            for names, (name, _) in zip(self._state_names(), self._averaged()):
+                state.update({alias: raw[name] for alias in names})
         encoder = getattr(self, "text_encoder", None)
         if encoder is not None and encoder.frozen:
             mine = encoder.identity()
