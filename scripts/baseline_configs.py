@@ -19,7 +19,8 @@ BASELINES = {
     "oracle_dt": ("tgdt.baselines.oracle.OracleDTModule", {}),
 }
 SHARED = ("width", "layers", "heads", "dropout", "attention_dropout", "lr", "weight_decay", "warmup_steps",
-          "lr_schedule", "min_lr_ratio", "eval_episodes", "eval_max_envs", "eval_precision", "zero_shot_target")
+          "lr_schedule", "min_lr_ratio", "eval_episodes", "eval_max_envs", "eval_precision", "zero_shot_target",
+          "ema_decay")
 NOT_IN = {"language_bc": ("heads", "attention_dropout")}  # an MLP has no attention
 
 
