@@ -178,6 +178,7 @@ class ZeroShotModule(L.LightningModule):
     # MiniLM and its text cache, hundreds of MB, and average the queues.) The first updates use
     # ``min(ema_decay, (1 + n) / (10 + n))`` after n updates, so the random initialisation fades fast.
     _ema: list[torch.Tensor] | None = None
+    _ema_params: list[torch.Tensor] | None = None
     _ema_updates: int = 0
 
     def _averaged(self) -> list[tuple[str, torch.nn.Parameter]]:
@@ -196,11 +197,12 @@ class ZeroShotModule(L.LightningModule):
     def on_train_batch_end(self, outputs, batch, batch_idx: int) -> None:
         if not self._averaging():
             return
-        params = [p.detach() for _, p in self._averaged()]
+        if self._ema_params is None:  # views of the parameters, found once: the optimiser updates them in place
+            self._ema_params = [p.detach() for _, p in self._averaged()]
         if self._ema is None:
-            self._ema, self._ema_updates = [p.clone() for p in params], 0
+            self._ema, self._ema_updates = [p.clone() for p in self._ema_params], 0
         decay = min(float(self.hparams.ema_decay), (1 + self._ema_updates) / (10 + self._ema_updates))
-        torch._foreach_lerp_(self._ema, params, 1.0 - decay)
+        torch._foreach_lerp_(self._ema, self._ema_params, 1.0 - decay)
         self._ema_updates += 1
 
     def _swap_average(self) -> None:
