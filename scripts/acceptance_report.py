@@ -23,6 +23,7 @@ import csv
 import json
 import os
 import platform
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -280,4 +281,7 @@ def plot_curves(curves: dict, report: dict, path: Path) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except FileNotFoundError as missing:  # the data row needs the datasets: one line that says which to collect
+        sys.exit(f"acceptance_report: {missing}")

@@ -19,7 +19,8 @@ Table 3's and table 4's expert runs share one folder, so TG-DT on expert data (t
 both) trains once, and results/quality_expert.* holds both tables' rows.
 
 A run is ``scripts/acceptance_runs.sh <benchmark>:<variant>:<seed>`` (RUNS and EXTRA set), which
-skips a run whose done.json exists; the learning curves (the paper's Figure 3) come with each table.
+skips a run whose done.json exists (here in runs/, or its committed copy in results/runs/, so a fresh
+clone resumes); the tables read results/runs/ after scripts/keep_runs.sh has copied runs/ there; the learning curves (the paper's Figure 3) come with each table.
 Run one copy of this script at a time: two would start the same missing runs.
 """
 
@@ -59,8 +60,10 @@ def command(folder: str, quality: str, spec: str) -> str:
 
 
 def finished(folder: str, spec: str) -> bool:
+    """Done here (runs/, gitignored) or in a committed copy (results/runs/, scripts/keep_runs.sh): a fresh clone resumes."""
     benchmark, variant, seed = spec.split(":")
-    return (ROOT / "runs" / folder / benchmark / variant / f"seed{seed}" / "done.json").exists()
+    run = Path(folder) / benchmark / variant / f"seed{seed}" / "done.json"
+    return (ROOT / "runs" / run).exists() or (ROOT / "results" / "runs" / run).exists()
 
 
 def missing(names, seeds=SEEDS) -> list[tuple[str, str, str]]:
@@ -73,12 +76,16 @@ def report(name: str, reported: set) -> None:
         if folder in reported:
             continue
         reported.add(folder)
-        if not (ROOT / "runs" / folder).is_dir():
-            print(f"{name}: no runs in runs/{folder} yet")
+        if (ROOT / "runs").is_dir():  # copy this machine's finished runs beside the committed ones, then read those
+            subprocess.run(["bash", str(ROOT / "scripts" / "keep_runs.sh"), str(ROOT / "runs")], cwd=ROOT, check=True)
+        if not (ROOT / "results" / "runs" / folder).is_dir():
+            print(f"{name}: no finished runs of {folder} yet")
             continue
         out = "tgdt_zero_shot.json" if folder == "acceptance" else f"{folder}.json"
-        subprocess.run([sys.executable, str(ROOT / "scripts" / "acceptance_report.py"), "--runs", str(ROOT / "runs" / folder),
-                        "--out", str(ROOT / "results" / out), "--quality", quality], check=True)
+        command = [sys.executable, str(ROOT / "scripts" / "acceptance_report.py"), "--runs", str(ROOT / "results" / "runs" / folder),
+                   "--out", str(ROOT / "results" / out), "--quality", quality]
+        if subprocess.run(command, check=False).returncode:
+            sys.exit(f"experiments: the report of {folder} failed (its message is above)")
 
 
 def main() -> None:

@@ -232,6 +232,11 @@ def test_experiments_list_every_missing_run_as_one_command(tmp_path, monkeypatch
     (done / "done.json").write_text("{}")
     assert experiments.finished("quality_expert", "cheetah_vel:no_tbm:1")
     assert not experiments.finished("quality_expert", "cheetah_vel:no_tbm:2")
+    kept = tmp_path / "results" / "runs" / "quality_expert" / "cheetah_vel" / "no_tbm" / "seed2"  # a fresh clone's
+    kept.mkdir(parents=True)  # committed copy (scripts/keep_runs.sh) counts as finished: it resumes, not reruns
+    (kept / "done.json").write_text("{}")
+    assert experiments.finished("quality_expert", "cheetah_vel:no_tbm:2")
+    assert not experiments.finished("quality_expert", "cheetah_vel:no_tbm:0")
     out = subprocess.run([sys.executable, str(REPO / "scripts" / "experiments.py"), "table3", "--list"], capture_output=True,
                          text=True, check=True).stdout.splitlines()
     assert all(line.startswith("RUNS=runs/quality_expert EXTRA='--data.init_args.quality expert' ") for line in out)
