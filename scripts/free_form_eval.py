@@ -13,6 +13,14 @@ no text, so one trained without text variety serves) measures how much of the
 templated gain free-form text keeps: ``gap = (templated - free-form) / (templated - text-off)``.
 Results merge into ``results/free_form.json`` (one entry per benchmark and training ``text_variety``)
 and ``results/free_form.md``.
+
+A tuning checkpoint (trained with ``data.val_tasks``) is evaluated on its held-out *training* tasks,
+which the held-out phrasing set does not cover (it is kept for the test tasks, for reporting only):
+there, ``--grammar`` sentences stand in for free-form text, and the results go to ``--out``
+(e.g. results/tuning/variety.json) under ``--name``, never into results/free_form.*:
+
+    python scripts/free_form_eval.py --runs runs/tuning/variety0.5/cheetah_vel --grammar --name variety0.5 \
+        --out results/tuning/variety.json --text_off none
 """
 
 from __future__ import annotations
@@ -33,13 +41,15 @@ HELD_OUT = ROOT / "tests" / "data" / "free_form.yaml"
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", required=True, help="<runs>/<benchmark>: full/seed<N> and text_off/seed<N> folders")
-    p.add_argument("--text_off", default=None, help="the text-off control's seed<N> folders (default: <runs>/text_off)")
+    p.add_argument("--text_off", default=None,
+                   help="the text-off control's seed<N> folders (default: <runs>/text_off; 'none': no control)")
     p.add_argument("--grammar", action="store_true",
                    help="also sentences of the training grammar (tgdt.tasks.phrasing) for the test tasks: "
                         "tells a phrasing the model never met from a goal it cannot read")
     p.add_argument("--episodes", type=int, default=50, help="episodes per test task, for each kind of text")
     p.add_argument("--out", default=str(ROOT / "results" / "free_form.json"))
     p.add_argument("--readme", action="store_true", help="also put the table into README.md, between its markers")
+    p.add_argument("--name", default=None, help="the entry's name in --out (default: the benchmark and its text_variety)")
     args = p.parse_args()
 
     from omegaconf import OmegaConf
@@ -50,8 +60,8 @@ def main() -> None:
     runs = Path(args.runs)
     benchmark = runs.name
     held = OmegaConf.to_container(OmegaConf.load(HELD_OUT))[benchmark]
-    off_root = Path(args.text_off) if args.text_off else runs / "text_off"
-    seeds, varieties = {}, set()
+    off_root = None if args.text_off == "none" else Path(args.text_off) if args.text_off else runs / "text_off"
+    seeds, varieties, val_split = {}, set(), False
     for seed_dir in sorted((runs / "full").glob("seed*")):
         ckpts = sorted(seed_dir.glob("version_*/checkpoints/last.ckpt"))
         if not ckpts or not (seed_dir / "done.json").exists():
@@ -60,26 +70,32 @@ def main() -> None:
         config = OmegaConf.load(ckpts[-1].parents[1] / "config.yaml")
         varieties.add(float(OmegaConf.select(config, "data.init_args.text_variety", default=0.0) or 0.0))
         suite, templated = module.evaluation_suite(), module.zero_shot_tasks()
+        val_split = bool(module.evaluation_context.get("val_tasks"))
+        if val_split and (not args.grammar or args.out == p.get_default("out") or args.readme):
+            sys.exit(f"{ckpts[-1]} was trained with val_tasks: the held-out phrasings cover test tasks only; evaluate "
+                     "its val tasks with --grammar into a tuning file (--out results/tuning/..., no --readme)")
         base = module.zero_shot(episodes=args.episodes)
-        free = _phrased(module, suite, templated, {t.task: held[t.task] for t in templated}, args.episodes)
+        free = None if val_split else _phrased(module, suite, templated, {t.task: held[t.task] for t in templated},
+                                               args.episodes)
         grammar = None
         if args.grammar:  # the training grammar's own kind of sentence, drawn afresh for the test tasks
             grammar = _phrased(module, suite, templated, _grammar_sentences(module, suite, templated), args.episodes)
         text_off = None
-        off_dir = off_root / seed_dir.name
-        if (off_dir / "done.json").exists():
+        off_dir = off_root / seed_dir.name if off_root is not None else None
+        if off_dir is not None and (off_dir / "done.json").exists():
             final = final_evaluation(off_dir, evaluations(off_dir), config_target(benchmark))
             text_off = final["mean_return"] if final else None
-        seeds[seed_dir.name] = {"templated": _summary(base), "free_form": _summary(free), "text_off": text_off,
+        seeds[seed_dir.name] = {"templated": _summary(base), "text_off": text_off,
+                                **({"free_form": _summary(free)} if free else {}),
                                 **({"grammar": _summary(grammar)} if grammar else {}),
                                 "checkpoint": str(ckpts[-1])}
         s = seeds[seed_dir.name]
-        print(f"{benchmark} {seed_dir.name}: templated {s['templated']['mean_return']:.1f}, free-form "
-              f"{s['free_form']['mean_return']:.1f}, text-off {text_off}", flush=True)
+        print(f"{benchmark} {seed_dir.name}: " + ", ".join(f"{k} {s[k]['mean_return']:.1f}" for k in ("templated", "free_form", "grammar")
+                                                           if k in s) + f", text-off {text_off}", flush=True)
     if len(varieties) > 1:
         sys.exit(f"{runs}: its seeds were trained with different text_variety ({sorted(varieties)}); give one setting's runs")
     variety = varieties.pop() if varieties else 0.0
-    entry = {"benchmark": benchmark, "text_variety": variety, "seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
+    entry = {"benchmark": benchmark, "text_variety": variety, "tasks": "val_tasks" if val_split else "test", "seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
              "machine": f"{platform.machine()}, CPU"}
     for kind in ("templated", "free_form", "grammar"):
         if not all(kind in s for s in seeds.values()):
@@ -87,13 +103,13 @@ def main() -> None:
         values = [s[kind]["mean_return"] for s in seeds.values()]
         entry[kind] = {"mean": float(np.mean(values)), "std": float(np.std(values))}
     offs = [s["text_off"] for s in seeds.values() if s["text_off"] is not None]
-    if len(offs) == len(seeds) and seeds:
+    if len(offs) == len(seeds) and seeds and not val_split:
         gaps = [(s["templated"]["mean_return"] - s["free_form"]["mean_return"]) / (s["templated"]["mean_return"] - s["text_off"])
                 for s in seeds.values()]
         entry["gap_relative_to_text_off"] = {"per_seed": gaps, "mean": float(np.mean(gaps))}
     out = Path(args.out)
     report = json.loads(out.read_text()) if out.exists() else {}
-    report[benchmark if variety == 0 else f"{benchmark}, text_variety {variety:g}"] = entry
+    report[args.name or (benchmark if variety == 0 else f"{benchmark}, text_variety {variety:g}")] = entry
     write_text_atomic(out, json.dumps(report, indent=2) + "\n")
     write_text_atomic(out.with_suffix(".md"), _table(report))
     if args.readme:
@@ -174,9 +190,9 @@ def _table(report: dict) -> str:
         kinds = [k for k in ("templated", "free_form", "grammar") if k in e]
         follow = " / ".join(_follow([s[k].get("goal_following", {}) for s in seeds]) for k in kinds)
         off = f"{np.mean(offs):.1f}" if offs else ""
-        grammar = f"{e['grammar']['mean']:.1f} +- {e['grammar']['std']:.1f}" if "grammar" in e else ""
+        grammar, free = (f"{e[k]['mean']:.1f} +- {e[k]['std']:.1f}" if k in e else "" for k in ("grammar", "free_form"))
         lines.append(f"| {name} | {len(seeds)} | {e['templated']['mean']:.1f} +- {e['templated']['std']:.1f} "
-                     f"| {e['free_form']['mean']:.1f} +- {e['free_form']['std']:.1f} | {grammar} | {off} | {gap} | {follow} |")
+                     f"| {free} | {grammar} | {off} | {gap} | {follow} |")
     return "\n".join(lines) + "\n"
 
 

@@ -85,3 +85,40 @@ def test_text_variety_refuses_a_share_outside_0_1(value):
 
     with pytest.raises(ValueError, match=r"text_variety must be a share in \[0, 1\]"):
         CheetahVelDataModule(text_variety=value, collect_missing=False)
+
+
+def test_free_form_eval_scores_a_val_split_checkpoint_on_grammar_sentences_only(tiny_vel, tmp_path, capsys):
+    """A tuning checkpoint (val_tasks) is scored on its held-out training tasks with grammar sentences,
+    into a tuning file: the held-out phrasing set (test tasks) is never read for it."""
+    import json
+    import sys
+
+    from tgdt.cli import main
+
+    repo = Path(__file__).resolve().parents[1]
+    seed = tmp_path / "runs" / "cheetah_vel" / "full" / "seed0"
+    assert main(["fit", "--config", str(repo / "conf" / "cheetah_vel.yaml"), "--data.init_args.quality", "expert",
+                 "--data.init_args.data_root", str(tiny_vel), "--data.init_args.val_tasks", "[4,12]",
+                 "--trainer.default_root_dir", str(seed), "--trainer.logger.init_args.save_dir", str(seed),
+                 "--data.init_args.collect_missing", "false", "--data.init_args.batch_size", "4",
+                 "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
+                 "--model.width", "16", "--model.layers", "1", "--model.tbm_anchors", "2", "--model.warmup_steps", "2",
+                 "--model.eval_episodes", "2", "--trainer.max_steps", "2", "--trainer.check_val_every_n_epoch", "100",
+                 "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false"]) == 0
+    (seed / "done.json").write_text("{}")
+    sys.path.insert(0, str(repo / "scripts"))
+    import free_form_eval
+
+    out = tmp_path / "variety.json"
+    argv = ["free_form_eval.py", "--runs", str(seed.parents[1]), "--episodes", "4", "--text_off", "none"]
+    for refused in ([], ["--grammar"]):  # no grammar, or the reporting file: one line, nothing written
+        sys.argv = argv + refused
+        with pytest.raises(SystemExit, match="trained with val_tasks"):
+            free_form_eval.main()
+    sys.argv = argv + ["--grammar", "--out", str(out), "--name", "tiny"]
+    free_form_eval.main()
+    entry = json.loads(out.read_text())["tiny"]
+    assert entry["tasks"] == "val_tasks" and "free_form" not in entry and "grammar" in entry
+    [run] = entry["seeds"].values()
+    assert set(run["templated"]["per_task"]) == set(run["grammar"]["per_task"]) == {"4", "12"}
+    assert "| tiny | 1 |" in out.with_suffix(".md").read_text()
