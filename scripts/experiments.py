@@ -3,6 +3,7 @@
     python scripts/experiments.py table1 --list          # the command lines, for any scheduler (SLURM, GNU parallel)
     python scripts/experiments.py table1 --jobs 2        # run the missing ones here, 2 at a time, then report
     python scripts/experiments.py table3 table4 --report # only assemble the results of finished runs
+    python scripts/experiments.py table3 table4 --report --readme  # and README's Tables 3 and 4
 
 Experiments (3 seeds each, the benchmark's config: the same data, steps x batch and evaluation for
 every method):
@@ -88,6 +89,46 @@ def report(name: str, reported: set) -> None:
             sys.exit(f"experiments: the report of {folder} failed (its message is above)")
 
 
+# Tables 3 and 4 in one README table per data quality: (results file, variant, column), in column order
+QUALITY_COLUMNS = {
+    "expert": [("quality_expert", "full", "TG-DT"), ("quality_expert", "no_tbc", "no TBC"), ("quality_expert", "no_tbm", "no TBM"),
+               ("quality_expert", "neither", "neither (no alignment)"),
+               ("quality_expert_weight_dt10", "full", "TG-DT, `weight_dt 10`"), ("quality_expert", "text_off", "text-off"),
+               ("quality_expert", "language_bc", "language BC"), ("quality_expert", "prompt_dt", "Prompt-DT (dagger)")],
+    "mixed": [("quality_mixed", "full", "TG-DT"), ("quality_mixed", "text_off", "text-off"),
+              ("quality_mixed", "language_bc", "language BC"), ("quality_mixed", "prompt_dt", "Prompt-DT (dagger)")],
+}
+
+
+def quality_tables() -> str:
+    """README's Tables 3 and 4: the test tasks' mean +- std over seeds, from results/quality_*.json (a cell
+    with fewer than 3 seeds says how many; an empty cell has none yet)."""
+    import json
+
+    lines = []
+    for quality, columns in QUALITY_COLUMNS.items():
+        files = {f: ROOT / "results" / f"{f}.json" for f, _, _ in columns}
+        reports = {f: json.loads(path.read_text())["benchmarks"] for f, path in files.items() if path.exists()}
+        lines += [f"**{quality.capitalize()} data** (test tasks; 3 seeds unless a cell says otherwise):", "",
+                  "| benchmark | " + " | ".join(c for _, _, c in columns) + f" | {quality} data |",
+                  "|---|" + "---|" * (len(columns) + 1)]
+        for benchmark in MUJOCO:
+            cells, data = [], ""
+            for folder, variant, _ in columns:
+                b = reports.get(folder, {}).get(benchmark, {})
+                v = b.get("variants", {}).get(variant)
+                data = data or (f"{b['dataset'][quality]['mean_return']:.1f}" if quality in b.get("dataset", {}) else "")
+                if not v:
+                    cells.append("")
+                    continue
+                n = len(v["seeds"])
+                cells.append(f"{v['mean']:.1f} +- {v['std']:.1f}" + (f" ({n} seeds)" if n == 2 else "") if n > 1
+                             else f"{v['mean']:.1f} (seed {next(iter(v['seeds']))})")
+            lines.append(f"| {benchmark} | " + " | ".join(cells) + f" | {data} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("experiments", nargs="+", choices=sorted(EXPERIMENTS))
@@ -95,6 +136,7 @@ def main() -> None:
     p.add_argument("--list", action="store_true", help="print the missing runs' command lines and stop")
     p.add_argument("--jobs", type=int, default=2, help="runs at once here (one thread each)")
     p.add_argument("--report", action="store_true", help="only assemble the tables of finished runs")
+    p.add_argument("--readme", action="store_true", help="also write Tables 3 and 4 into README.md, between its markers")
     args = p.parse_args()
     if args.jobs < 1:
         sys.exit(f"--jobs must be positive, got {args.jobs}")
@@ -116,6 +158,11 @@ def main() -> None:
     reported: set = set()
     for name in args.experiments:
         report(name, reported)
+    if args.readme:
+        sys.path.insert(0, str(ROOT))
+        from tgdt.utils.io import fill_between_markers
+
+        fill_between_markers(ROOT / "README.md", "experiments.py", quality_tables())
 
 
 if __name__ == "__main__":

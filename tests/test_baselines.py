@@ -249,6 +249,24 @@ def test_experiments_list_every_missing_run_as_one_command(tmp_path, monkeypatch
             "scripts/acceptance_runs.sh cheetah_dir:full:0") in both
 
 
+def test_experiments_readme_tables_come_from_the_result_files(tmp_path, monkeypatch):
+    import sys
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    import experiments
+
+    monkeypatch.setattr(experiments, "ROOT", tmp_path)
+    (tmp_path / "results").mkdir()
+    seeds = {"0": {"mean_return": 10.0}, "1": {"mean_return": 30.0}, "2": {"mean_return": 20.0}}
+    (tmp_path / "results" / "quality_expert.json").write_text(json.dumps({"benchmarks": {"ant_dir": {
+        "variants": {"full": {"seeds": seeds, "mean": 20.0, "std": 8.2}, "no_tbm": {"seeds": {"1": {}}, "mean": 5.0, "std": 0.0}},
+        "dataset": {"expert": {"mean_return": 309.7}}}}}))
+    tables = experiments.quality_tables()
+    [row] = [line for line in tables.splitlines() if line.startswith("| ant_dir") and line.endswith("| 309.7 |")]
+    assert row.split(" | ")[1:4] == ["20.0 +- 8.2", "", "5.0 (seed 1)"]  # TG-DT, no TBC (none yet), no TBM (one seed)
+    assert "| cheetah_vel |  |  |" in tables  # no results file of that benchmark: empty cells, no figure made up
+
+
 def test_loss_gradients_measure_each_loss_on_the_shared_layers(tiny_vel_ckpt, tiny_vel, tmp_path):
     """scripts/loss_gradients.py: TBC never reaches the cross-attention; the DT loss and TBM do."""
     import sys
