@@ -20,7 +20,7 @@ there, ``--grammar`` sentences stand in for free-form text, and the results go t
 (e.g. results/tuning/variety.json) under ``--name``, never into results/free_form.*:
 
     python scripts/free_form_eval.py --runs runs/tuning/variety0.5/cheetah_vel --grammar --name variety0.5 \
-        --out results/tuning/variety.json --text_off none
+        --out results/tuning/free_form_variety0.5.json --text_off none
 """
 
 from __future__ import annotations

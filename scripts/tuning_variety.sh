@@ -11,7 +11,7 @@
 # Lane (`scripts/tuning_variety.sh vel`): Cheetah-vel val_tasks [4,12,20,30,37], medium data, 1000 steps.
 # Then, per run (templated and grammar sentences of the val tasks, goal following of both):
 #   python scripts/free_form_eval.py --runs runs/tuning/<name>/cheetah_vel --grammar --text_off none \
-#       --name <name> --out results/tuning/variety.json
+#       --name <name> --out results/tuning/free_form_<name>.json
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
