@@ -72,7 +72,7 @@ def step_rate(steps: int) -> dict:
         module.train()
         optimizer = torch.optim.AdamW([p for p in module.parameters() if p.requires_grad], lr=1e-4)
 
-        def step(batch):
+        def step(batch, module=module, optimizer=optimizer):
             loss = module.model_step(batch)["loss"]
             optimizer.zero_grad()
             loss.backward()
