@@ -17,7 +17,7 @@ and ``results/free_form.md``.
 A tuning checkpoint (trained with ``data.val_tasks``) is evaluated on its held-out *training* tasks,
 which the held-out phrasing set does not cover (it is kept for the test tasks, for reporting only):
 there, ``--grammar`` sentences stand in for free-form text, and the results go to ``--out``
-(e.g. results/tuning/variety.json) under ``--name``, never into results/free_form.*:
+(e.g. results/tuning/free_form_<name>.json) under ``--name``, never into results/free_form.*:
 
     python scripts/free_form_eval.py --runs runs/tuning/variety0.5/cheetah_vel --grammar --name variety0.5 \
         --out results/tuning/free_form_variety0.5.json --text_off none
@@ -187,8 +187,8 @@ def _table(report: dict) -> str:
         seeds = list(e["seeds"].values())
         offs = [s["text_off"] for s in seeds if s["text_off"] is not None]
         gap = f"{e['gap_relative_to_text_off']['mean']:.0%}" if "gap_relative_to_text_off" in e else ""
-        kinds = [k for k in ("templated", "free_form", "grammar") if k in e]
-        follow = " / ".join(_follow([s[k].get("goal_following", {}) for s in seeds]) for k in kinds)
+        follow = " / ".join(_follow([s[k].get("goal_following", {}) for s in seeds]) if k in e else "-"
+                            for k in ("templated", "free_form", "grammar"))  # "-": not evaluated (a val split has no free-form set)
         off = f"{np.mean(offs):.1f}" if offs else ""
         grammar, free = (f"{e[k]['mean']:.1f} +- {e[k]['std']:.1f}" if k in e else "" for k in ("grammar", "free_form"))
         lines.append(f"| {name} | {len(seeds)} | {e['templated']['mean']:.1f} +- {e['templated']['std']:.1f} "
