@@ -141,8 +141,9 @@ def main() -> None:
     if args.jobs < 1:
         sys.exit(f"--jobs must be positive, got {args.jobs}")
     todo = missing(args.experiments, args.seeds)
-    if args.list:
-        print("\n".join(command(*r) for r in todo))
+    if args.list:  # one line per missing run, nothing at all when none is missing
+        for r in todo:
+            print(command(*r))
         return
     if not args.report:
         env = {**os.environ, "OMP_NUM_THREADS": "1"}

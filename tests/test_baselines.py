@@ -221,6 +221,7 @@ def test_experiments_list_every_missing_run_as_one_command(tmp_path, monkeypatch
     sys.path.insert(0, str(REPO / "scripts"))
     import experiments
 
+    unfinished_here = len(experiments.missing(["table3"]))  # in this checkout, before ROOT moves below
     table1 = experiments.runs_of("table1")
     assert len(table1) == 5 * 5 * 3  # benchmarks x methods x seeds
     assert {spec.split(":")[1] for _, _, spec in table1} == {"full", "text_off", "prompt_dt", "language_bc", "oracle_dt"}
@@ -240,6 +241,7 @@ def test_experiments_list_every_missing_run_as_one_command(tmp_path, monkeypatch
     out = subprocess.run([sys.executable, str(REPO / "scripts" / "experiments.py"), "table3", "--list"], capture_output=True,
                          text=True, check=True).stdout.splitlines()
     assert all(line.startswith("RUNS=runs/quality_expert EXTRA='--data.init_args.quality expert' ") for line in out)
+    assert len(out) == unfinished_here  # a finished table lists nothing, not a blank line
     # TG-DT on expert data is a run of table 3 and of table 4: listed (and trained) once
     both = [experiments.command(*r) for r in experiments.missing(["table3", "table4"])]
     assert len(both) == len(set(both))
