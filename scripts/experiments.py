@@ -21,7 +21,8 @@ both) trains once, and results/quality_expert.* holds both tables' rows.
 
 A run is ``scripts/acceptance_runs.sh <benchmark>:<variant>:<seed>`` (RUNS and EXTRA set), which
 skips a run whose done.json exists (here in runs/, or its committed copy in results/runs/, so a fresh
-clone resumes); the tables read results/runs/ after scripts/keep_runs.sh has copied runs/ there; the learning curves (the paper's Figure 3) come with each table.
+clone resumes); the tables read results/runs/ after scripts/keep_runs.sh has copied runs/ there; the
+learning curves (the paper's Figure 3) come with each table.
 Run one copy of this script at a time: two would start the same missing runs.
 """
 
@@ -77,8 +78,6 @@ def report(name: str, reported: set) -> None:
         if folder in reported:
             continue
         reported.add(folder)
-        if (ROOT / "runs").is_dir():  # copy this machine's finished runs beside the committed ones, then read those
-            subprocess.run(["bash", str(ROOT / "scripts" / "keep_runs.sh"), str(ROOT / "runs")], cwd=ROOT, check=True)
         if not (ROOT / "results" / "runs" / folder).is_dir():
             print(f"{name}: no finished runs of {folder} yet")
             continue
@@ -156,11 +155,12 @@ def main() -> None:
             failed = [r for r, code in zip(todo, pool.map(run, todo)) if code]
         if failed:
             print("failed: " + ", ".join(r[2] for r in failed), file=sys.stderr)
+    if (ROOT / "runs").is_dir():  # copy this machine's finished runs beside the committed ones; the tables read those
+        subprocess.run(["bash", str(ROOT / "scripts" / "keep_runs.sh"), str(ROOT / "runs")], cwd=ROOT, check=True)
     reported: set = set()
     for name in args.experiments:
         report(name, reported)
     if args.readme:
-        sys.path.insert(0, str(ROOT))
         from tgdt.utils.io import fill_between_markers
 
         fill_between_markers(ROOT / "README.md", "experiments.py", quality_tables())
