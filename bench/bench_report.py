@@ -13,7 +13,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 
-def section(speed: dict, bf16: dict[str, dict], memory: dict[str, dict]) -> str:
+def section(speed: dict, bf16: dict[str, dict], memory: dict[str, dict], bf16_training: dict[str, dict] | None = None) -> str:
     t, e, x = speed["training_steps_per_s"], speed["zero_shot_evaluation"], speed.get("speedup", {})
     machine = speed["machine"]
     lines = [
@@ -57,9 +57,29 @@ def section(speed: dict, bf16: dict[str, dict], memory: dict[str, dict]) -> str:
             f"{b['bf16_mean_std'][0]:.1f} +- {b['bf16_mean_std'][1]:.1f} in bf16 (mean absolute difference per "
             f"checkpoint {b['mean_abs_difference']:.1f}), {b['speedup']:.2f}x faster.",
         ]
+    for benchmark, b in (bf16_training or {}).items():
+        lines += ["", training_precision(benchmark, b)]
     if memory:
         lines += ["", memory_table(memory)]
     return "\n".join(lines)
+
+
+def training_precision(benchmark: str, b: dict) -> str:
+    """What ``--trainer.precision bf16-mixed`` changed in zero-shot return, from bench/bench_bf16_training.py's JSON."""
+    def per_seed(rows):
+        return ", ".join(f"{r['mean_return']:.1f}" for r in sorted(rows, key=lambda r: r["seed"]))
+
+    data = " ".join(b["fp32_runs"][0]["extra"].split()) or "the config's data"
+    wall = b.get("wall_ratio_fp32_over_bf16")
+    return (
+        f"bf16 training on {benchmark} (`bench/results/bf16_training_{benchmark}.json`; `tgdt fit --config "
+        f"conf/{benchmark}.yaml {data}` with seeds {', '.join(str(r['seed']) for r in b['fp32_runs'])}, 1 thread, "
+        f"fp32 evaluation): zero-shot return {b['fp32_mean_std'][0]:.1f} +- {b['fp32_mean_std'][1]:.1f} trained in fp32 "
+        f"({per_seed(b['fp32_runs'])}) against {b['bf16_mean_std'][0]:.1f} +- {b['bf16_mean_std'][1]:.1f} under "
+        f"`--trainer.precision bf16-mixed` ({per_seed(b['bf16_runs'])}); the bf16 mean is "
+        f"{'inside' if b['bf16_within_fp32_spread'] else 'outside'} the fp32 seeds' range"
+        + (f"; the whole fit took {1 / wall:.2f}x the fp32 wall time." if wall else ".")
+    )
 
 
 def memory_table(memory: dict[str, dict]) -> str:
@@ -94,7 +114,9 @@ def main() -> None:
     bf16 = {p.stem.removeprefix("bf16_inference_"): json.loads(p.read_text())
             for p in sorted(results.glob("bf16_inference_*.json"))}
     memory = {p.name: json.loads(p.read_text()) for p in sorted(results.glob("memory_*.json"))}
-    text = section(speed, bf16, memory)
+    training = {p.stem.removeprefix("bf16_training_"): json.loads(p.read_text())
+                for p in sorted(results.glob("bf16_training_*.json"))}
+    text = section(speed, bf16, memory, training)
     if not args.readme:
         print(text)
         return

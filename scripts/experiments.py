@@ -14,7 +14,11 @@ every method):
 - ``table4``: expert and mixed data on the three MuJoCo families: TG-DT, Prompt-DT, language BC,
   multi-task DT; runs/quality_<q> -> results/quality_<q>.*; and TG-DT with the expert-data setting
   of the Cheetah families (``--model.weight_dt 10``, chosen on Cheetah-vel's val_tasks split,
-  conf/README.md); runs/quality_expert_weight_dt10 -> results/quality_expert_weight_dt10.*.
+  conf/README.md); runs/quality_expert_weight_dt10 -> results/quality_expert_weight_dt10.*;
+- ``figure4``: the text-behaviour space (t-SNE and matched / mismatched cosines, ``tgdt plot
+  embeddings``) of table1's TG-DT seed 0 on Cheetah-vel and Ant-dir -> results/figures/embeddings_*;
+  no runs of its own: the run's checkpoint where it is here, else the zoo's ``<benchmark>-medium``
+  (that run's inference weights, scripts/publish_model.py), so a fresh clone redraws it too.
 
 Table 3's and table 4's expert runs share one folder, so TG-DT on expert data (the same command in
 both) trains once, and results/quality_expert.* holds both tables' rows.
@@ -45,7 +49,9 @@ EXPERIMENTS = {
     "table3": [("quality_expert", "expert", MUJOCO, ("full", "no_tbc", "no_tbm", "neither"))],
     "table4": [(f"quality_{q}", q, MUJOCO, ("full", "prompt_dt", "language_bc", "text_off")) for q in ("expert", "mixed")]
     + [("quality_expert_weight_dt10", "expert", ("cheetah_dir", "cheetah_vel"), ("full",))],
+    "figure4": [],  # reads table1's seed 0 (figure4())
 }
+FIGURE4 = ("cheetah_vel", "ant_dir")
 EXTRA = {"quality_expert_weight_dt10": "--model.weight_dt 10"}  # runs folder -> options beyond the quality
 
 
@@ -73,7 +79,27 @@ def missing(names, seeds=SEEDS) -> list[tuple[str, str, str]]:
     return list(dict.fromkeys(r for name in names for r in runs_of(name, seeds) if not finished(r[0], r[2])))
 
 
+def figure4_sources() -> dict[str, list[str]]:
+    """``tgdt plot embeddings``'s model options per benchmark: table1's TG-DT seed 0 checkpoint, or its zoo copy."""
+    sources = {}
+    for benchmark in FIGURE4:
+        ckpt = ROOT / "runs" / "acceptance" / benchmark / "full" / "seed0" / "version_0" / "checkpoints" / "last.ckpt"
+        sources[benchmark] = ["--ckpt_path", str(ckpt)] if ckpt.exists() else ["--model", f"zoo:{benchmark}-medium"]
+    return sources
+
+
+def figure4() -> None:
+    for benchmark, source in figure4_sources().items():
+        out = ROOT / "results" / "figures" / f"embeddings_{benchmark}.png"
+        command = [sys.executable, "-m", "tgdt.cli", "plot", "embeddings", *source, "--output", str(out)]
+        if subprocess.run(command, cwd=ROOT, check=False).returncode:
+            sys.exit(f"experiments: the embeddings figure of {benchmark} failed (its message is above)")
+
+
 def report(name: str, reported: set) -> None:
+    if name == "figure4":
+        figure4()
+        return
     for folder, quality, _, _ in EXPERIMENTS[name]:
         if folder in reported:
             continue

@@ -251,6 +251,31 @@ def test_experiments_list_every_missing_run_as_one_command(tmp_path, monkeypatch
             "scripts/acceptance_runs.sh cheetah_dir:full:0") in both
 
 
+def test_experiments_figure4_draws_table1_seed0_from_its_checkpoint_or_its_zoo_copy(tmp_path, monkeypatch):
+    import sys
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    import experiments
+
+    monkeypatch.setattr(experiments, "ROOT", tmp_path)
+    assert experiments.missing(["figure4"]) == []  # no runs of its own
+    # a fresh clone has no checkpoints: the zoo's copy of the same run (scripts/publish_model.py)
+    assert experiments.figure4_sources() == {b: ["--model", f"zoo:{b}-medium"] for b in ("cheetah_vel", "ant_dir")}
+    ckpt = tmp_path / "runs" / "acceptance" / "ant_dir" / "full" / "seed0" / "version_0" / "checkpoints" / "last.ckpt"
+    ckpt.parent.mkdir(parents=True)
+    ckpt.write_bytes(b"")
+    sources = experiments.figure4_sources()
+    assert sources["ant_dir"] == ["--ckpt_path", str(ckpt)] and sources["cheetah_vel"][0] == "--model"
+    for benchmark in experiments.FIGURE4:  # each zoo name exists
+        assert (REPO / "zoo" / "tgdt" / f"{benchmark}-medium" / "model.safetensors").exists()
+    calls = []
+    monkeypatch.setattr(experiments.subprocess, "run", lambda cmd, **kw: calls.append(cmd) or type("R", (), {"returncode": 0}))
+    experiments.report("figure4", set())
+    assert [c[c.index("--output") + 1] for c in calls] == [
+        str(tmp_path / "results" / "figures" / f"embeddings_{b}.png") for b in ("cheetah_vel", "ant_dir")]
+    assert all(c[1:5] == ["-m", "tgdt.cli", "plot", "embeddings"] for c in calls)
+
+
 def test_experiments_readme_tables_come_from_the_result_files(tmp_path, monkeypatch):
     import sys
 
