@@ -156,3 +156,38 @@ def test_metaworld_time_to_success_is_the_first_successful_step(monkeypatch):
     result = evaluate(lambda texts, targets: RandomPolicy(len(texts), 4), suite, [ZeroShotTask(task, "reach", 500.0)],
                       episodes=2, seed=0)
     assert result["tasks"][str(task)]["mean_time_to_success"] == 7.0 and result["success_rate"] == 1.0
+
+
+def test_train_task_eval_gives_training_tasks_their_own_training_description(tmp_path, monkeypatch):
+    """scripts/train_task_eval.py: each training task with the text its trajectories carry; test tasks refused."""
+    import json
+    import sys
+    from pathlib import Path
+
+    from tgdt.model.lightning import TGDTModule
+    from tgdt.tasks import TaskStats, describe_trajectory
+
+    repo = Path(__file__).resolve().parents[1]
+    monkeypatch.syspath_prepend(str(repo / "scripts"))
+    import train_task_eval
+
+    module = TGDTModule.from_pretrained("cheetah_vel-medium")
+    suite = module.evaluation_suite()
+    train = suite.train_tasks[3]
+    (todo,) = train_task_eval.training_tasks_to_evaluate(module, [train])
+    stats = TaskStats(**{int(t): s for t, s in module.evaluation_context["train_stats"].items()}[train])
+    target = module.training_targets()[train]
+    assert (todo.task, todo.target_return) == (train, target)
+    assert todo.description == describe_trajectory(suite, train, stats, target).text
+    assert f"{suite.parameters[train]:.1f}" in todo.description  # its own goal, not a neighbour's
+    with pytest.raises(ValueError, match="is not a training task"):
+        train_task_eval.training_tasks_to_evaluate(module, [suite.test_tasks[0]])
+
+    out = tmp_path / "train.json"
+    monkeypatch.setattr(sys, "argv", ["train_task_eval.py", "--model", "zoo:cheetah_vel-medium", "--tasks", str(train),
+                                      "--episodes", "1", "--out", str(out)])
+    train_task_eval.main()
+    result = json.loads(out.read_text())
+    row = result["tasks"][str(train)]
+    assert result["zero_shot_target"] == "data_mean" and set(result["tasks"]) == {str(train)}
+    assert row["goal_velocity"] == pytest.approx(suite.parameters[train]) and row["data_mean_return"] is not None
