@@ -34,6 +34,7 @@ def main() -> None:
 
     from tgdt.model.lightning import TGDTModule
     from tgdt.evaluation import write_result
+    from tgdt.utils.machine import cpu
 
     rows = []
     for path in args.checkpoints:
@@ -51,7 +52,7 @@ def main() -> None:
     bf16 = np.array([r["mean_return_bf16"] for r in rows])
     summary = {
         "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(), "threads": args.threads,
-                    "torch": torch.__version__},
+                    "torch": torch.__version__, "cpu": cpu()},
         "episodes_per_task": args.episodes,
         "checkpoints": rows,
         "fp32_mean_std": [float(fp32.mean()), float(fp32.std())],

@@ -100,10 +100,11 @@ def main() -> None:
     import torch
 
     from tgdt.utils.io import write_text_atomic
+    from tgdt.utils.machine import cpu
 
     result = {
         "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-                    "cpu_count": os.cpu_count(), "torch": torch.__version__,
+                    "cpu_count": os.cpu_count(), "torch": torch.__version__, "cpu": cpu(),
                     "threads": os.environ.get("OMP_NUM_THREADS", "unset")},
         "revision": subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
                                    text=True, check=False).stdout.strip(),

@@ -13,7 +13,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 
-def section(speed: dict, bf16: dict[str, dict], memory: dict[str, dict], bf16_training: dict[str, dict] | None = None) -> str:
+def section(speed: dict, bf16: dict[str, dict], memory: dict[str, dict], bf16_training: dict[str, dict] | None = None,
+            other_machines: dict[str, dict] | None = None) -> str:
     t, e, x = speed["training_steps_per_s"], speed["zero_shot_evaluation"], speed.get("speedup", {})
     machine = speed["machine"]
     lines = [
@@ -59,9 +60,25 @@ def section(speed: dict, bf16: dict[str, dict], memory: dict[str, dict], bf16_tr
         ]
     for benchmark, b in (bf16_training or {}).items():
         lines += ["", training_precision(benchmark, b)]
+    for name, other in (other_machines or {}).items():
+        lines += ["", other_machine(name, other)]
     if memory:
         lines += ["", memory_table(memory)]
     return "\n".join(lines)
+
+
+def other_machine(name: str, b: dict) -> str:
+    """The same bench on another CPU (bench/results/cheetah_vel_cpu_<machine>.json), in one paragraph."""
+    t, e, cpu = b["training_steps_per_s"], b["zero_shot_evaluation"], b["machine"].get("cpu", {})
+    flags = ", ".join(cpu.get("vector_flags") or []) or "unknown"
+    return (
+        f"On another CPU (`bench/results/{name}`, revision {b['revision']}; {cpu.get('model', b['machine']['processor'])}, "
+        f"vector instructions {flags}; {b['train_threads']} training thread, {e['tasks']} tasks x {e['episodes_per_task']} "
+        f"evaluation episodes at {b['eval_threads']} threads): TG-DT trains at {t['tgdt_full_fp32']:.2f} steps/s in fp32 and "
+        f"{t['tgdt_full_bf16']:.2f} under bf16 autocast ({t['tgdt_full_bf16'] / t['tgdt_full_fp32']:.2f}x), the text-off "
+        f"control at {t['tgdt_text_off_fp32']:.2f} and Hugging Face's DT at {t['hf_decision_transformer_fp32']:.2f}; the "
+        f"evaluation takes {e['batched_s_fp32']:.1f} s in fp32 and {e['batched_s_bf16']:.1f} s in bf16."
+    )
 
 
 def training_precision(benchmark: str, b: dict) -> str:
@@ -116,7 +133,8 @@ def main() -> None:
     memory = {p.name: json.loads(p.read_text()) for p in sorted(results.glob("memory_*.json"))}
     training = {p.stem.removeprefix("bf16_training_"): json.loads(p.read_text())
                 for p in sorted(results.glob("bf16_training_*.json"))}
-    text = section(speed, bf16, memory, training)
+    others = {p.name: json.loads(p.read_text()) for p in sorted(results.glob("cheetah_vel_cpu_*.json"))}
+    text = section(speed, bf16, memory, training, others)
     if not args.readme:
         print(text)
         return

@@ -210,10 +210,12 @@ def main() -> None:
 
     import torch
 
+    from tgdt.utils.machine import cpu
+
     variants = ["tgdt_full_fp32", "tgdt_full_bf16", "tgdt_text_off_fp32", "hf_decision_transformer_fp32"]
     result = {
         "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-                    "cpu_count": os.cpu_count(), "torch": torch.__version__,
+                    "cpu_count": os.cpu_count(), "torch": torch.__version__, "cpu": cpu(),
                     "load_average_1min_at_start": os.getloadavg()[0]},  # ~0: nothing else was running
         "revision": subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
                                    text=True, check=False).stdout.strip(),

@@ -14,6 +14,8 @@ command -v tgdt >/dev/null || { echo "tgdt is not on PATH: activate the environm
 RUNS=${RUNS:-runs/acceptance}
 # peak resident memory of each fit (GNU time's %M, in KB), where /usr/bin/time is installed
 measured() { local file=$1; shift; if [ -x /usr/bin/time ]; then /usr/bin/time -f %M -o "$file" "$@"; else "$@"; fi; }
+# the CPU's model name: timings (and, through rounding, the datasets a machine collects) depend on it
+cpu_model() { sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo 2>/dev/null | head -n1 | tr -d '"\\'; }
 read -r -a extra_all <<<"${EXTRA:-}"
 for spec in "$@"; do
   IFS=: read -r benchmark variant seed <<<"$spec"
@@ -35,7 +37,7 @@ for spec in "$@"; do
       --trainer.default_root_dir "$out" --trainer.logger.init_args.save_dir "$out" \
       --trainer.enable_progress_bar false > "$out/fit.log" 2>&1; then
     rss=$(tail -n1 "$out/max_rss_kb" 2>/dev/null || echo null)
-    echo "{\"wall_s\": $(( $(date +%s) - start )), \"max_rss_kb\": ${rss:-null}, \"extra\": \"${EXTRA:-}\", \"machine\": \"$(uname -m), $(nproc --all) cores, OMP_NUM_THREADS=${OMP_NUM_THREADS:-unset}\"}" > "$out/done.json"
+    echo "{\"wall_s\": $(( $(date +%s) - start )), \"max_rss_kb\": ${rss:-null}, \"extra\": \"${EXTRA:-}\", \"machine\": \"$(uname -m), $(nproc --all) cores, OMP_NUM_THREADS=${OMP_NUM_THREADS:-unset}\", \"cpu\": \"$(cpu_model)\"}" > "$out/done.json"
     echo "done $spec in $(( $(date +%s) - start )) s"
   else
     echo "FAILED $spec (see $out/fit.log)" >&2

@@ -67,3 +67,20 @@ def test_bf16_training_refuses_runs_that_differ_in_more_than_precision(tmp_path,
     assert not (tmp_path / "out.json").exists()
     with pytest.raises(ValueError, match="need finished runs of both precisions"):
         bf16_training.compare([], bf16_training.seeds(bf16, "data_mean"))
+
+
+def test_cpu_reads_the_model_and_the_flags_that_decide_bf16(tmp_path):
+    from tgdt.utils.machine import bf16_in_hardware, cpu
+
+    intel = tmp_path / "intel"
+    intel.write_text("processor\t: 0\nmodel name\t: Intel(R) Xeon(R) Platinum 8481C\n"
+                     "flags\t\t: fpu sse2 avx2 avx512f avx512_bf16 amx_bf16 amx_tile\n\nprocessor\t: 1\n")
+    amd = tmp_path / "amd"
+    amd.write_text("processor\t: 0\nmodel name\t: AMD EPYC\nflags\t\t: fpu sse2 avx2 fma\n")
+    info = cpu(intel)
+    assert info["model"] == "Intel(R) Xeon(R) Platinum 8481C"
+    assert info["vector_flags"] == ["amx_bf16", "amx_tile", "avx512_bf16", "avx512f", "avx2"]
+    assert bf16_in_hardware(info) is True
+    assert cpu(amd)["vector_flags"] == ["avx2"] and bf16_in_hardware(cpu(amd)) is False
+    unknown = cpu(tmp_path / "missing")  # not Linux
+    assert unknown["vector_flags"] is None and bf16_in_hardware(unknown) is None and unknown["model"]
