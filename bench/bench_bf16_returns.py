@@ -32,8 +32,8 @@ def main() -> None:
 
     import numpy as np
 
-    from tgdt.model.lightning import TGDTModule
     from tgdt.evaluation import write_result
+    from tgdt.model.lightning import TGDTModule
     from tgdt.utils.machine import cpu
 
     rows = []

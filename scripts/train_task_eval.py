@@ -55,6 +55,7 @@ def main() -> None:
         sys.exit(f"--episodes must be positive, got {args.episodes}")
 
     from acceptance_report import config_target
+
     from tgdt.data.datamodule import with_data_returns
     from tgdt.evaluation import evaluate, write_result
     from tgdt.model.lightning import TGDTModule
