@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "scripts"))  # acceptance_report: how a run's result is read
 
 
 def seeds(folder: Path, target: str) -> list[dict]:
@@ -71,7 +72,6 @@ def main() -> None:
     parser.add_argument("--variant", default="full")
     parser.add_argument("--out", type=Path, required=True, help="JSON file to write")
     args = parser.parse_args()
-    sys.path.insert(0, str(REPO / "scripts"))
     from acceptance_report import config_target
 
     from tgdt.evaluation import write_result

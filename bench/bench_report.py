@@ -67,6 +67,12 @@ def section(speed: dict, bf16: dict[str, dict], memory: dict[str, dict], bf16_tr
     return "\n".join(lines)
 
 
+def _relative(bf16_over_fp32_time: float) -> str:
+    """bf16 against fp32, from the ratio of their times: "10.7x slower" or "1.7x faster"."""
+    r = bf16_over_fp32_time
+    return f"{r:.1f}x slower" if r >= 1 else f"{1 / r:.1f}x faster"
+
+
 def other_machine(name: str, b: dict) -> str:
     """The same bench on another CPU (bench/results/cheetah_vel_cpu_<machine>.json), in one paragraph."""
     t, e, cpu = b["training_steps_per_s"], b["zero_shot_evaluation"], b["machine"].get("cpu", {})
@@ -75,9 +81,10 @@ def other_machine(name: str, b: dict) -> str:
         f"On another CPU (`bench/results/{name}`, revision {b['revision']}; {cpu.get('model', b['machine']['processor'])}, "
         f"vector instructions {flags}; {b['train_threads']} training thread, {e['tasks']} tasks x {e['episodes_per_task']} "
         f"evaluation episodes at {b['eval_threads']} threads): TG-DT trains at {t['tgdt_full_fp32']:.2f} steps/s in fp32 and "
-        f"{t['tgdt_full_bf16']:.2f} under bf16 autocast ({t['tgdt_full_bf16'] / t['tgdt_full_fp32']:.2f}x), the text-off "
+        f"{t['tgdt_full_bf16']:.2f} under bf16 autocast ({_relative(t['tgdt_full_fp32'] / t['tgdt_full_bf16'])}), the text-off "
         f"control at {t['tgdt_text_off_fp32']:.2f} and Hugging Face's DT at {t['hf_decision_transformer_fp32']:.2f}; the "
-        f"evaluation takes {e['batched_s_fp32']:.1f} s in fp32 and {e['batched_s_bf16']:.1f} s in bf16."
+        f"evaluation takes {e['batched_s_fp32']:.1f} s in fp32 and {e['batched_s_bf16']:.1f} s in bf16 "
+        f"({_relative(e['batched_s_bf16'] / e['batched_s_fp32'])})."
     )
 
 

@@ -42,10 +42,11 @@ def training_tasks_to_evaluate(module, tasks: list[int] | None) -> list:
 
 
 def main() -> None:
+    from tgdt.cli import _add_model_arguments, _load_model
+
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    which = parser.add_mutually_exclusive_group(required=True)
-    which.add_argument("--ckpt_path", help="a Lightning checkpoint of TG-DT or a baseline")
-    which.add_argument("--model", help="zoo:NAME or a save_pretrained folder")
+    _add_model_arguments(parser)  # --ckpt_path / --model, as tgdt test takes them
+    parser.add_argument("--device", default="cpu")
     parser.add_argument("--tasks", type=int, nargs="+", default=None, help="training tasks (default: all)")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0)
@@ -58,13 +59,8 @@ def main() -> None:
 
     from tgdt.data.datamodule import with_data_returns
     from tgdt.evaluation import evaluate, write_result
-    from tgdt.model.lightning import TGDTModule
-    from tgdt.model.zero_shot import ZeroShotModule
 
-    if args.ckpt_path:
-        module = ZeroShotModule.from_checkpoint(args.ckpt_path)
-    else:
-        module = TGDTModule.from_pretrained(args.model.removeprefix("zoo:"))
+    module = _load_model(args)
     module.eval()
     context = module.evaluation_context = with_data_returns(module.evaluation_context)
     benchmark = context["benchmark"]
