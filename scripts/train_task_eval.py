@@ -102,4 +102,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except ValueError as err:  # a bad --model, --ckpt_path or --tasks: one line, nothing written
+        sys.exit(f"train_task_eval: {err}")
