@@ -272,6 +272,27 @@ def test_each_epoch_draws_new_segments():
     assert [s["timesteps"][-1].item() for s in again] == [s["timesteps"][-1].item() for s in first]  # seeded
 
 
+def test_start_share_opens_that_share_of_windows_at_the_first_step():
+    rng = np.random.default_rng(0)
+    episodes = {t: [_fake_episode(t, 200, rng) for _ in range(3)] for t in range(2)}
+
+    def firsts(share, samples=400):
+        stream = SegmentStream(episodes, 20, np.zeros(17), np.ones(17), rtg_scale=10.0, quality="expert", seed=0,
+                               samples=samples, start_share=share)
+        return [s["timesteps"][0].item() if s["mask"][0] else -1 for s in stream]
+
+    at_start = [f == 0 for f in firsts(0.5)]
+    assert 0.4 < np.mean(at_start) < 0.6  # uniform windows alone open at step 0 once in 200
+    assert all(f == 0 for f in firsts(1.0, samples=20))
+    default = SegmentStream(episodes, 20, np.zeros(17), np.ones(17), rtg_scale=10.0, quality="expert", seed=0, samples=400)
+    assert [s["timesteps"][-1].item() for s in default] == [
+        s["timesteps"][-1].item() for s in SegmentStream(episodes, 20, np.zeros(17), np.ones(17), rtg_scale=10.0,
+                                                          quality="expert", seed=0, samples=400, start_share=0.0)]
+    assert np.mean([f == 0 for f in firsts(0.0)]) < 0.05
+    with pytest.raises(ValueError, match=r"start_share must be a share in \[0, 1\].*got 1.5"):
+        CheetahVelDataModule(start_share=1.5)
+
+
 def test_segments_per_trajectory_share_a_trajectory_and_tasks_stay_balanced():
     rng = np.random.default_rng(0)
     episodes = {t: [_fake_episode(t, 30, rng) for _ in range(4)] for t in range(3)}

@@ -191,3 +191,38 @@ def test_train_task_eval_gives_training_tasks_their_own_training_description(tmp
     row = result["tasks"][str(train)]
     assert result["zero_shot_target"] == "data_mean" and set(result["tasks"]) == {str(train)}
     assert row["goal_velocity"] == pytest.approx(suite.parameters[train]) and row["data_mean_return"] is not None
+
+
+def test_text_reliance_reads_another_tasks_text_and_bins_by_episode_step(tmp_path, monkeypatch, tiny_vel, tiny_vel_ckpt):
+    """scripts/text_reliance.py: own vs another training task's description, per step bin, into one JSON."""
+    import json
+    import sys
+    from pathlib import Path
+
+    import numpy as np
+    from torch.utils.data import DataLoader
+
+    from tgdt.data.datamodule import datamodule_from_context
+    from tgdt.model.lightning import TGDTModule
+
+    repo = Path(__file__).resolve().parents[1]
+    monkeypatch.syspath_prepend(str(repo / "scripts"))
+    import text_reliance
+
+    module = TGDTModule.from_checkpoint(tiny_vel_ckpt)
+    data = datamodule_from_context(module.evaluation_context, data_root=str(tiny_vel))
+    batch = next(iter(DataLoader(data._stream(), batch_size=8)))
+    texts = text_reliance.other_task_texts(batch, data.train_episodes, np.random.default_rng(0))
+    own_task = {d: t for t, eps in data.train_episodes.items() for e in eps for d in [e.meta["description"]]}
+    assert all(own_task[x] != t for x, t in zip(texts, batch["task"].tolist()))  # never the sample's own task
+
+    out = tmp_path / "reliance.json"
+    monkeypatch.setattr(sys, "argv", ["text_reliance.py", "--ckpt_path", str(tiny_vel_ckpt), "--data_root", str(tiny_vel),
+                                      "--segments", "16", "--out", str(out)])
+    text_reliance.main()
+    result = json.loads(out.read_text())
+    opening = result["draws"]["windows opening at step 0"]
+    assert set(opening) == {"steps 0-2", "steps 3-9"}  # a 5-step window opening at step 0 ends at step 4
+    rows = [r for draw in result["draws"].values() for r in draw.values()]
+    assert all(r["ratio"] == r["other_task_text_mse"] / r["own_text_mse"] for r in rows)
+    assert any(r["ratio"] != 1.0 for r in rows)  # the other text reaches the decoder (own texts give exactly 1)

@@ -49,7 +49,8 @@ class SegmentStream(IterableDataset):
     def __init__(self, episodes: dict[int, list[Episode]], context_length: int, state_mean: np.ndarray,
                  state_std: np.ndarray, rtg_scale: float, quality: str, seed: int, samples: int = 16_000,
                  segments_per_trajectory: int = 1, negative_gap: float | None = None,
-                 variants: dict[int, list[list[str]]] | None = None, text_variety: float = 0.0):
+                 variants: dict[int, list[list[str]]] | None = None, text_variety: float = 0.0,
+                 start_share: float = 0.0):
         self.episodes = episodes
         self.tasks = sorted(episodes)
         self.k = context_length
@@ -64,6 +65,8 @@ class SegmentStream(IterableDataset):
         self.variants, self.text_variety = variants, float(text_variety)
         if self.text_variety > 0 and not variants:
             raise ValueError("text_variety > 0 needs the trajectories' grammar sentences (variants)")
+        # the share of segments whose window opens at the episode's first step (see the data module)
+        self.start_share = float(start_share)
         self._passes = 0
         self.negative_gap = float(0.2 * rtg_scale if negative_gap is None else negative_gap)
         if not self.negative_gap > 0:
@@ -104,7 +107,9 @@ class SegmentStream(IterableDataset):
         if episode_index is None:
             episode_index = int(rng.integers(len(self.episodes[task])))
         episode = self.episodes[task][episode_index]
-        start = int(rng.integers(episode.length))
+        # no extra draw when start_share is 0: the stream is then the one it always was
+        opens = self.start_share > 0 and rng.random() < self.start_share
+        start = 0 if opens else int(rng.integers(episode.length))
         end = min(start + self.k, episode.length)
         n, pad = end - start, self.k - (end - start)
         obs_dim, act_dim = episode.observations.shape[1], episode.actions.shape[1]
@@ -196,6 +201,7 @@ class OfflineDataModule(L.LightningDataModule):
         goal_words: str = "paper",
         text_variety: float = 0.0,
         text_variants: int = 4,
+        start_share: float = 0.0,
     ):
         """
         Args:
@@ -225,6 +231,12 @@ class OfflineDataModule(L.LightningDataModule):
                 (0: the template only, the paper's setting).
             text_variants: grammar sentences per trajectory (drawn once, seeded, and cached by the
                 frozen text encoder with the templated descriptions).
+            start_share: the share of segments whose window opens at the episode's first step (the
+                rest start anywhere, uniformly, as in the Decision Transformer). In an episode's
+                first steps the description is all the agent has to go on: the history does not
+                show yet which way it is going. Uniform windows put ~1/200 of their first positions
+                there. 0 (the reference's sampling) is every config's: 0.2 lost on Ant-dir's
+                val_tasks split (conf/README.md).
         """
         super().__init__()
         _check_data_options(locals())  # every bad value in one line, before any data is read or collected
@@ -339,7 +351,8 @@ class OfflineDataModule(L.LightningDataModule):
                              samples=self.hparams.steps_per_epoch * self.hparams.batch_size,
                              segments_per_trajectory=self.hparams.segments_per_trajectory,
                              negative_gap=self.hparams.negative_gap,
-                             variants=self.text_variants() if variety > 0 else None, text_variety=variety)
+                             variants=self.text_variants() if variety > 0 else None, text_variety=variety,
+                             start_share=self.hparams.get("start_share", 0.0))
 
     def text_variants(self) -> dict[int, list[list[str]]]:
         """Each training trajectory's grammar sentences: ``text_variants`` of them, seeded by (seed, task, index)."""
@@ -508,6 +521,9 @@ def _check_data_options(options: dict) -> None:
     variety = options.get("text_variety", 0.0)
     if not (isinstance(variety, numbers.Real) and not isinstance(variety, bool) and 0 <= variety <= 1):
         raise ValueError(f"text_variety must be a share in [0, 1] (0: the paper's template only), got {variety!r}")
+    share = options.get("start_share", 0.0)
+    if not (isinstance(share, numbers.Real) and not isinstance(share, bool) and 0 <= share <= 1):
+        raise ValueError(f"start_share must be a share in [0, 1] (0: windows start anywhere, as the reference), got {share!r}")
     n = options.get("text_variants", 4)
     if not (integer(n) and n > 0):
         raise ValueError(f"text_variants must be a positive integer, got {n!r}")
