@@ -24,7 +24,6 @@ model:
   weight_decay: 1.0e-4
   warmup_steps: 100          # paper 10k over 5000 iterations; see conf/README.md
   eval_episodes: 50
-  zero_shot_target: data_mean  # ask for the training data's mean return, as Cheetah-vel (same robot; conf/README.md)
 trainer:
   max_steps: 1000
   check_val_every_n_epoch: 1 # zero-shot evaluation every 500 steps (the learning curve); the last one is the result

@@ -19,7 +19,6 @@ model:
     weight_decay: 0.0001
     warmup_steps: 100
     eval_episodes: 50
-    zero_shot_target: data_mean
 trainer:
   max_steps: 1000
   check_val_every_n_epoch: 1

@@ -21,7 +21,6 @@ model:
     weight_decay: 0.0001
     warmup_steps: 100
     eval_episodes: 50
-    zero_shot_target: data_mean
     benchmark: cheetah_dir
 trainer:
   max_steps: 1000
