@@ -3,13 +3,7 @@
     python scripts/text_reliance.py --model zoo:cheetah_dir-medium \
         --out results/diagnostics/text_reliance_cheetah_dir-medium.json
 
-On training segments (the model's own data module: training tasks only), the decoder's action
-error is measured twice: with each segment's own description, and with the description of a
-trajectory of another training task. The ratio other / own says how much the model reads the
-text: 1 means it ignores it. It is given by the step in the episode the action is taken at,
-because in an episode's first steps the text (with the return-to-go) is all the agent has to go
-on, while later the state history shows the task. Segments are drawn twice: windows opening at
-the episode's first step (``start_share`` 1) and uniform windows (as in training).
+What it measures and why: :mod:`tgdt.reliance`. Training tasks only: nothing here reads a test task.
 """
 
 from __future__ import annotations
@@ -18,41 +12,6 @@ import argparse
 import json
 import sys
 from pathlib import Path
-
-import numpy as np
-
-BINS = ((0, 3), (3, 10), (10, 20), (20, 10_000))
-
-
-def action_errors(module, batch: dict, texts: list[str]):
-    """(B, K) squared action error of the decoder reading ``texts``, and the DT loss mask."""
-    import torch
-
-    model = module.model
-    states, mask, indices = module.text_encoder.unique(texts)
-    with torch.no_grad():
-        text, _ = model.encoders.encode_text(states, mask)
-        predicted = model.decode(batch, model.text_memory(text, mask, indices[0]))
-    return ((predicted - batch["actions"]) ** 2).mean(-1), batch["mask"]
-
-
-def other_task_texts(batch: dict, episodes: dict, rng: np.random.Generator) -> list[str]:
-    """Per sample, the description of a random trajectory of another training task."""
-    tasks = sorted(episodes)
-    out = []
-    for t in batch["task"].tolist():
-        u = int(rng.choice([x for x in tasks if x != t]))
-        out.append(episodes[u][int(rng.integers(len(episodes[u])))].meta["description"])
-    return out
-
-
-def by_step(errors, mask, timesteps) -> dict[str, float]:
-    out = {}
-    for lo, hi in BINS:
-        chosen = mask & (timesteps >= lo) & (timesteps < hi)
-        if chosen.any():
-            out[f"steps {lo}-{hi - 1}" if hi < 10_000 else f"steps {lo}+"] = float(errors[chosen].mean())
-    return out
 
 
 def main() -> None:
@@ -69,9 +28,8 @@ def main() -> None:
     if args.segments < 1:
         sys.exit(f"--segments must be positive, got {args.segments}")
 
-    from torch.utils.data import DataLoader
-
     from tgdt.data.datamodule import datamodule_from_context
+    from tgdt.reliance import text_reliance
     from tgdt.utils.io import write_text_atomic
     from tgdt.utils.machine import cpu
 
@@ -84,22 +42,9 @@ def main() -> None:
                                    context_length=module.model.cfg.context_length)
     if len(data.train_episodes) < 2:
         sys.exit("text reliance needs at least two training tasks")
-    rng = np.random.default_rng(args.seed)
     result = {"source": args.model or str(args.ckpt_path), "benchmark": context["benchmark"],
               "quality": context.get("quality", "medium"), "segments": args.segments, "seed": args.seed,
-              "cpu": cpu(), "draws": {}}
-    for name, share in (("windows opening at step 0", 1.0), ("uniform windows", 0.0)):
-        stream = data._stream()
-        stream.start_share, stream.samples = share, args.segments
-        batch = next(iter(DataLoader(stream, batch_size=args.segments)))
-        own, mask = action_errors(module, batch, list(batch["description"]))
-        other, _ = action_errors(module, batch, other_task_texts(batch, data.train_episodes, rng))
-        own_steps, other_steps = by_step(own, mask, batch["timesteps"]), by_step(other, mask, batch["timesteps"])
-        result["draws"][name] = {
-            step: {"own_text_mse": own_steps[step], "other_task_text_mse": other_steps[step],
-                   "ratio": other_steps[step] / own_steps[step]}
-            for step in own_steps
-        }
+              "cpu": cpu(), "draws": text_reliance(module, data, args.segments, args.seed)}
     write_text_atomic(args.out, json.dumps(result, indent=1) + "\n")
     for name, rows in result["draws"].items():
         print(name)

@@ -204,6 +204,7 @@ def test_text_reliance_reads_another_tasks_text_and_bins_by_episode_step(tmp_pat
 
     from tgdt.data.datamodule import datamodule_from_context
     from tgdt.model.lightning import TGDTModule
+    from tgdt.reliance import other_task_texts
 
     repo = Path(__file__).resolve().parents[1]
     monkeypatch.syspath_prepend(str(repo / "scripts"))
@@ -212,7 +213,7 @@ def test_text_reliance_reads_another_tasks_text_and_bins_by_episode_step(tmp_pat
     module = TGDTModule.from_checkpoint(tiny_vel_ckpt)
     data = datamodule_from_context(module.evaluation_context, data_root=str(tiny_vel))
     batch = next(iter(DataLoader(data._stream(), batch_size=8)))
-    texts = text_reliance.other_task_texts(batch, data.train_episodes, np.random.default_rng(0))
+    texts = other_task_texts(batch, data.train_episodes, np.random.default_rng(0))
     own_task = {d: t for t, eps in data.train_episodes.items() for e in eps for d in [e.meta["description"]]}
     assert all(own_task[x] != t for x, t in zip(texts, batch["task"].tolist()))  # never the sample's own task
 
@@ -222,7 +223,7 @@ def test_text_reliance_reads_another_tasks_text_and_bins_by_episode_step(tmp_pat
     text_reliance.main()
     result = json.loads(out.read_text())
     opening = result["draws"]["windows opening at step 0"]
-    assert set(opening) == {"steps 0-2", "steps 3-9"}  # a 5-step window opening at step 0 ends at step 4
+    assert set(opening) == {"all steps", "steps 0-2", "steps 3-9"}  # a 5-step window opening at step 0 ends at step 4
     rows = [r for draw in result["draws"].values() for r in draw.values()]
     assert all(r["ratio"] == r["other_task_text_mse"] / r["own_text_mse"] for r in rows)
     assert any(r["ratio"] != 1.0 for r in rows)  # the other text reaches the decoder (own texts give exactly 1)

@@ -197,6 +197,26 @@ class TGDTModule(
                      batch_size=len(batch["description"]))
         return out["loss"]
 
+    def validation_step(self, batch, batch_idx: int) -> None:
+        super().validation_step(batch, batch_idx)
+        self._log_text_reliance()
+
+    def _log_text_reliance(self) -> None:
+        """``val/text_reliance`` (uniform windows, all steps) and ``val/text_reliance_first_steps``
+        (steps 0-2 of windows opening there): how much the actions depend on the description, on 256
+        training segments (:mod:`tgdt.reliance`; 1 = not at all). Skipped without training data
+        (a checkpoint validated alone) or with fewer than two training tasks."""
+        datamodule = getattr(self.trainer, "datamodule", None)
+        episodes = getattr(datamodule, "train_episodes", None)
+        if not self.hparams.text or not episodes or len(episodes) < 2:
+            return
+        from tgdt.reliance import text_reliance
+
+        draws = text_reliance(self, datamodule, segments=256, seed=0)
+        log = {"batch_size": 1, "sync_dist": self.trainer.world_size > 1}  # every rank draws the same segments
+        self.log("val/text_reliance", draws["uniform windows"]["all steps"]["ratio"], **log)
+        self.log("val/text_reliance_first_steps", draws["windows opening at step 0"]["steps 0-2"]["ratio"], **log)
+
     # ---- what a checkpoint keeps ------------------------------------------------------------
     def on_fit_start(self) -> None:
         datamodule = getattr(self.trainer, "datamodule", None)
