@@ -18,8 +18,7 @@ def main() -> None:
     from tgdt.cli import _add_model_arguments, _load_model
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    _add_model_arguments(parser)  # --ckpt_path / --model, as tgdt test takes them
-    parser.add_argument("--device", default="cpu")
+    _add_model_arguments(parser)  # --ckpt_path / --model / --device, as tgdt test takes them
     parser.add_argument("--segments", type=int, default=512, help="segments per draw (default 512)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--data_root", default=None, help="dataset root (default: the usual, $TGDT_DATA or ~/.cache/tgdt/datasets)")
@@ -40,8 +39,6 @@ def main() -> None:
     # its training tasks and statistics, in windows of its own context length
     data = datamodule_from_context(context, seed=args.seed, data_root=args.data_root,
                                    context_length=module.model.cfg.context_length)
-    if len(data.train_episodes) < 2:
-        sys.exit("text reliance needs at least two training tasks")
     result = {"source": args.model or str(args.ckpt_path), "benchmark": context["benchmark"],
               "quality": context.get("quality", "medium"), "segments": args.segments, "seed": args.seed,
               "cpu": cpu(), "draws": text_reliance(module, data, args.segments, args.seed)}
@@ -55,4 +52,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except ValueError as err:  # a bad --model / --ckpt_path, or a single training task: one line, nothing written
+        sys.exit(f"text_reliance: {err}")

@@ -45,8 +45,7 @@ def main() -> None:
     from tgdt.cli import _add_model_arguments, _load_model
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    _add_model_arguments(parser)  # --ckpt_path / --model, as tgdt test takes them
-    parser.add_argument("--device", default="cpu")
+    _add_model_arguments(parser)  # --ckpt_path / --model / --device, as tgdt test takes them
     parser.add_argument("--tasks", type=int, nargs="+", default=None, help="training tasks (default: all)")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0)

@@ -84,7 +84,6 @@ def _build_parser() -> argparse.ArgumentParser:
                       help="the return an episode asks for: expert_mean, data_mean, data_q75, data_q90, data_max, "
                            "or a number for every task (default: the model's zero_shot_target)")
     test.add_argument("--output", default=None, help="JSON file for the results (default: beside the checkpoint)")
-    test.add_argument("--device", default="cpu", help="torch device to run the model on")
     test.set_defaults(run=_run_test)
 
     adapt = commands.add_parser(
@@ -109,7 +108,6 @@ def _build_parser() -> argparse.ArgumentParser:
     adapt.add_argument("--eval-seed", type=int, default=0, help="as tgdt test --seed: the same initial states as zero-shot")
     adapt.add_argument("--data-root", default=None, help="dataset root (default $TGDT_DATA or ~/.cache/tgdt/datasets)")
     adapt.add_argument("--output", default=None, help="JSON file for the results (default: beside the checkpoint)")
-    adapt.add_argument("--device", default="cpu", help="torch device to run the model on")
     adapt.set_defaults(run=_run_adapt)
 
     zoo = commands.add_parser("zoo", help="the pretrained TG-DT models: list, info, download, push")
@@ -134,7 +132,6 @@ def _build_parser() -> argparse.ArgumentParser:
     embeddings.add_argument("--output", default=None, help="the PNG to write (default: beside the checkpoint, .embeddings.png)")
     embeddings.add_argument("--segments", type=int, default=20, help="behaviour segments per training task")
     embeddings.add_argument("--seed", type=int, default=0, help="which segments are drawn, and t-SNE's seed")
-    embeddings.add_argument("--device", default="cpu")
     embeddings.set_defaults(run=_run_plot_embeddings)
 
     behaviour = commands.add_parser("behaviour", help="train the behaviour policies that collect the offline data")
@@ -224,6 +221,7 @@ def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     which = parser.add_mutually_exclusive_group(required=True)
     which.add_argument("--ckpt_path", help="a TG-DT checkpoint (tgdt fit writes last.ckpt)")
     which.add_argument("--model", help="a pretrained model: zoo:NAME (tgdt zoo list), or a save_pretrained folder")
+    parser.add_argument("--device", default="cpu", help="torch device to run the model on")  # read by _load_model
 
 
 def _model_source(args: argparse.Namespace, suffix: str):

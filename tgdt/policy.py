@@ -140,10 +140,7 @@ class TGDTPolicy:
         """The texts' keys and values for every cross-attention layer: fixed for the episode, so computed once."""
         if not self.module.hparams.text:  # the text-off control reads no text
             return None
-        states, mask, (index,) = self.module.text_encoder.unique(self.texts)
-        model = self.module.model
-        text, _ = model.encoders.encode_text(states.to(self.device), mask.to(self.device))
-        return model.text_memory(text, mask.to(self.device), index.to(self.device)).per_sample()
+        return self.module.text_memory(self.texts).per_sample()
 
     def _predict(self, batch: dict) -> torch.Tensor:
         """The action (N, A) of each environment's newest step, from its context ``batch``."""

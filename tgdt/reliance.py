@@ -23,11 +23,8 @@ DRAWS = (("windows opening at step 0", 1.0), ("uniform windows", 0.0))
 
 def action_errors(module, batch: dict, texts: list[str]) -> tuple[torch.Tensor, torch.Tensor]:
     """(B, K) squared action error of the decoder reading ``texts``, and the DT loss mask."""
-    model = module.model
-    states, mask, indices = module.text_encoder.unique(texts)
     with torch.no_grad():
-        text, _ = model.encoders.encode_text(states, mask)
-        predicted = model.decode(batch, model.text_memory(text, mask, indices[0]))
+        predicted = module.model.decode(batch, module.text_memory(texts))
     return ((predicted.float() - batch["actions"]) ** 2).mean(-1), batch["mask"]
 
 

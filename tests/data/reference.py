@@ -13,6 +13,8 @@ import zlib
 
 import torch
 
+from tgdt.model.lightning import TGDTModule
+
 WIDTH, LAYERS, HEADS, K, B, TEXT_WIDTH = 32, 2, 2, 20, 16, 384
 STATE_DIM, ACT_DIM = 5, 3
 
@@ -105,7 +107,10 @@ class FixedTextEncoder(torch.nn.Module):
 
 
 class FakeModule(torch.nn.Module):
-    """What TGDTPolicy reads of a TGDTModule: the model, its text encoder, hparams and evaluation context."""
+    """What TGDTPolicy reads of a TGDTModule: the model, its text encoder, hparams and evaluation context,
+    and the module's own ``text_memory`` over them."""
+
+    text_memory = TGDTModule.text_memory
 
     def __init__(self, model):
         super().__init__()

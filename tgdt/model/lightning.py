@@ -197,6 +197,14 @@ class TGDTModule(
                      batch_size=len(batch["description"]))
         return out["loss"]
 
+    def text_memory(self, texts: list[str]):
+        """The decoder's cross-attention keys and values of ``texts``, once per distinct text
+        (``.per_sample()`` gives one per text); on the model's device."""
+        device = next(self.model.parameters()).device  # where the weights are, however they were loaded
+        states, mask, (index,) = self.text_encoder.unique(texts)
+        states, mask, index = states.to(device), mask.to(device), index.to(device)
+        return self.model.text_memory(self.model.encoders.encode_text(states, mask)[0], mask, index)
+
     def validation_step(self, batch, batch_idx: int) -> None:
         super().validation_step(batch, batch_idx)
         self._log_text_reliance()
