@@ -227,3 +227,32 @@ def test_text_reliance_reads_another_tasks_text_and_bins_by_episode_step(tmp_pat
     rows = [r for draw in result["draws"].values() for r in draw.values()]
     assert all(r["ratio"] == r["other_task_text_mse"] / r["own_text_mse"] for r in rows)
     assert any(r["ratio"] != 1.0 for r in rows)  # the other text reaches the decoder (own texts give exactly 1)
+
+
+def test_guidance_acts_on_the_contrast_of_the_text_and_no_text_actions(tiny_vel_ckpt):
+    """``guidance`` w: the policy's action is a_text + w (a_text - a_none), clipped to [-1, 1]; 0 is a_text."""
+    import torch
+
+    from tgdt.model.lightning import TGDTModule
+    from tgdt.policy import TGDTPolicy
+
+    module = TGDTModule.from_checkpoint(tiny_vel_ckpt)
+    text = module.zero_shot_tasks()[0].description
+    observations = np.random.default_rng(0).normal(size=(3, module.model.cfg.state_dim)).astype(np.float32)
+    module.hparams["guidance"] = 2.0
+    guided = TGDTPolicy(module, [text], 0.0)
+    for t, obs in enumerate(observations):
+        action = guided.act(obs[None], None if t == 0 else np.ones(1))
+        real = slice(max(0, guided.k - t - 1), guided.k)
+        context = {key: value[:, real] for key, value in guided.context.items()}  # what the policy acted on
+        with torch.no_grad():  # the causal decoder never reads the newest action, which act() wrote
+            a_text = module.model.decode(context, guided.text, last_only=True)[:, -1].numpy()
+            a_none = module.model.decode(context, None, last_only=True)[:, -1].numpy()
+        assert np.allclose(action, np.clip(a_text + 2.0 * (a_text - a_none), -1.0, 1.0), atol=1e-5)
+        assert not np.allclose(action, a_text)
+    module.hparams["guidance"] = 0.0
+    plain = TGDTPolicy(module, [text], 0.0)
+    action = plain.act(observations[0][None])
+    with torch.no_grad():
+        context = {key: value[:, -1:] for key, value in plain.context.items()}
+        assert np.allclose(action, module.model.decode(context, plain.text, last_only=True)[:, -1].numpy(), atol=1e-6)

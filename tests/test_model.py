@@ -426,3 +426,37 @@ def test_tbc_positives_are_the_trajectory_whatever_sentence_reads_it(monkeypatch
     del batch["trajectory_description"]  # without the key: each distinct text is its own trajectory
     model(batch, torch.randn(6, 5, 8), torch.ones(6, 5, dtype=torch.bool), torch.arange(4), torch.tensor([4, 5, 4, 5]))
     assert seen["positives"][0, :4].tolist() == [1.0, 0.0, 0.0, 0.0]
+
+
+def test_text_dropout_decodes_the_dropped_samples_with_no_text_and_the_others_with_theirs():
+    """cfg.text_dropout: a dropped sample's actions are the text-off decoding, a kept one's its own text's."""
+    from dataclasses import replace
+
+    torch.manual_seed(0)
+    model = TGDT(replace(TINY, dropout=0.0, attention_dropout=0.0, text_dropout=0.5))
+    for p in model.parameters():
+        p.data.normal_(0, 0.5)
+    batch = _batch()
+    text, text_mask = torch.randn(2, 5, 16), torch.ones(2, 5, dtype=torch.bool)
+    memory = model.text_memory(text, text_mask, torch.tensor([0, 1, 1, 0]))
+    with_text, without = model.decode(batch, memory), model.decode(batch, None)
+    seen = set()
+    for seed in range(8):
+        torch.manual_seed(seed)
+        drop = torch.rand(4) < 0.5
+        torch.manual_seed(seed)
+        out = model.decode_dropping_text(batch, memory)
+        for i in range(4):
+            expected = without[i] if drop[i] else with_text[i]
+            assert torch.allclose(out[i], expected, atol=1e-6), (seed, i)
+            seen.add(bool(drop[i]))
+    assert seen == {True, False}
+    # training uses it only when the rate is above 0: at 0 the loss is the plain decoder's
+    ts, tm = torch.randn(6, 5, 8), torch.ones(6, 5, dtype=torch.bool)
+    plain = TGDT(replace(TINY, dropout=0.0, attention_dropout=0.0))
+    plain.load_state_dict(model.state_dict())
+    torch.manual_seed(3)
+    a = plain(batch, ts, tm, torch.arange(4), torch.tensor([4, 5, 4, 5]), use_tbc=False, use_tbm=False)["loss_dt"]
+    torch.manual_seed(3)
+    b = model.eval()(batch, ts, tm, torch.arange(4), torch.tensor([4, 5, 4, 5]), use_tbc=False, use_tbm=False)["loss_dt"]
+    assert a.item() == pytest.approx(b.item(), rel=1e-6)  # evaluation never drops

@@ -143,8 +143,18 @@ class TGDTPolicy:
         return self.module.text_memory(self.texts).per_sample()
 
     def _predict(self, batch: dict) -> torch.Tensor:
-        """The action (N, A) of each environment's newest step, from its context ``batch``."""
-        return self.module.model.decode(batch, self.text, last_only=True)[:, -1]
+        """The action (N, A) of each environment's newest step, from its context ``batch``.
+
+        With the module's ``guidance`` w > 0 (classifier-free guidance, for a model trained with
+        ``text_dropout``): ``a_text + w (a_text - a_none)``, clipped to the tanh head's [-1, 1].
+        """
+        decode = self.module.model.decode
+        actions = decode(batch, self.text, last_only=True)[:, -1]
+        w = float(getattr(self.module.hparams, "guidance", 0.0))
+        if w and self.text is not None:
+            unconditional = decode(batch, None, last_only=True)[:, -1]
+            actions = (actions + w * (actions - unconditional)).clamp(-1.0, 1.0)
+        return actions
 
     def reset(self) -> None:
         """Start new episodes in every environment: empty context, return-to-go back to the target."""

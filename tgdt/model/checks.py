@@ -58,6 +58,13 @@ def check_options(options: dict) -> None:
         fail("decoder_tokens", "'shared' or 'own'")
     if not (number(options.get("ema_decay", 0.0)) and 0 <= options.get("ema_decay", 0.0) < 1):
         fail("ema_decay", "0 (no averaging) or a decay in (0, 1), e.g. 0.995")
+    if not (number(options.get("text_dropout", 0.0)) and 0 <= options.get("text_dropout", 0.0) < 1):
+        fail("text_dropout", "a probability in [0, 1)")
+    if not (number(options.get("guidance", 0.0)) and options.get("guidance", 0.0) >= 0):
+        fail("guidance", "a number >= 0 (0: no guidance)")
+    if options.get("guidance", 0.0) and not (options["text"] and options.get("text_dropout", 0.0) > 0):
+        raise ValueError(f"guidance {options['guidance']!r} needs a model trained with text_dropout > 0 and text true "
+                         "(its no-text branch is untrained otherwise); set guidance 0 or train with text_dropout")
     if options["eval_precision"] not in ("32", "bf16"):
         fail("eval_precision", "'32' or 'bf16'")
     if options["zero_shot_target"] not in ZERO_SHOT_TARGETS:

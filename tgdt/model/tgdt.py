@@ -57,6 +57,11 @@ class TGDTConfig:
     # "own": with layers of its own, which only the DT loss trains. The paper has the decoder reuse the
     # cross-attention and feed-forward layers; it does not say the token embeddings. See TGDT.
     decoder_tokens: str = "shared"  # one of DECODER_TOKENS
+    # share of the DT loss's samples decoded with no text (skipping the cross-attention, as the text-off
+    # control does), drawn per sample at every training step: the decoder then also learns the
+    # unconditional branch that classifier-free guidance contrasts with (TGDTPolicy's ``guidance``).
+    # Not in the paper; 0 keeps its training exactly (the same random numbers).
+    text_dropout: float = 0.0
 
 
 DECODER_TOKENS = ("shared", "own")
@@ -305,9 +310,24 @@ class TGDT(nn.Module):
                     raise ValueError("TBM needs negative_index: the same-task negative description of each sample")
                 out["loss_tbm"], metrics = self.tbm_loss(batch, memory, negative_index, sim_b2t, anchors)
                 out.update(metrics)
-        actions = self.decode(batch, memory)
+        if self.training and self.cfg.text_dropout > 0:
+            actions = self.decode_dropping_text(batch, memory)
+        else:
+            actions = self.decode(batch, memory)
         out["loss_dt"] = masked_action_mse(actions, batch["actions"], batch["mask"])
         return out
+
+    def decode_dropping_text(self, batch: dict, memory: TextMemory) -> torch.Tensor:
+        """Actions (B, K, A) with each sample's text dropped with probability ``cfg.text_dropout``
+        (those samples are decoded as the text-off control is, with no cross-attention)."""
+        drop = torch.rand(len(memory.index), device=memory.index.device) < self.cfg.text_dropout  # (B,)
+        keep = ~drop
+        actions = torch.empty_like(batch["actions"])
+        if keep.any():
+            actions[keep] = self.decode(_rows(batch, keep), memory.read_by(memory.index[keep]))
+        if drop.any():
+            actions[drop] = self.decode(_rows(batch, drop), None)
+        return actions
 
     def tbc_loss(self, batch, text_states, text_mask, text_index, behaviour_feat, text_feat, ids):
         """Eq. (1): symmetric InfoNCE over the batch and the queue, ALBEF soft targets from momentum features."""
@@ -476,6 +496,14 @@ def concat_all_gather(x: torch.Tensor) -> torch.Tensor:
     out = [torch.empty_like(x) for _ in range(dist.get_world_size())]
     dist.all_gather(out, x.contiguous())
     return torch.cat(out)
+
+
+DECODER_INPUTS = ("states", "actions", "returns_to_go", "timesteps", "mask")
+
+
+def _rows(batch: dict, rows: torch.Tensor) -> dict:
+    """The decoder's inputs of the samples selected by ``rows`` (a boolean (B,) mask)."""
+    return {k: batch[k][rows] for k in DECODER_INPUTS}
 
 
 def masked_action_mse(predicted: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
