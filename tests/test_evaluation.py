@@ -256,3 +256,65 @@ def test_guidance_acts_on_the_contrast_of_the_text_and_no_text_actions(tiny_vel_
     with torch.no_grad():
         context = {key: value[:, -1:] for key, value in plain.context.items()}
         assert np.allclose(action, module.model.decode(context, plain.text, last_only=True)[:, -1].numpy(), atol=1e-6)
+
+
+def _tiny_vel_fit(data_root, run, text_dropout: float) -> list[str]:
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    return ["fit", "--config", str(repo / "conf" / "cheetah_vel.yaml"), "--data.init_args.quality", "expert",
+            "--data.init_args.data_root", str(data_root), "--trainer.default_root_dir", str(run),
+            "--trainer.logger.init_args.save_dir", str(run), "--data.init_args.collect_missing", "false",
+            "--data.init_args.batch_size", "4", "--data.init_args.steps_per_epoch", "2",
+            "--data.init_args.context_length", "5", "--model.width", "16", "--model.layers", "1",
+            "--model.tbm_anchors", "2", "--model.warmup_steps", "2", "--model.eval_episodes", "1",
+            "--model.eval_tasks", "[7]", "--model.text_dropout", str(text_dropout), "--trainer.max_steps", "4",
+            "--trainer.check_val_every_n_epoch", "100", "--trainer.enable_progress_bar", "false",
+            "--trainer.enable_model_summary", "false"]
+
+
+def test_guidance_sweep_evaluates_each_weight_of_a_text_dropout_fit(tiny_vel, tmp_path, capsys):
+    """scripts/guidance_sweep.py: one JSON per run and weight, a summary per weight, the same return as
+    ``tgdt test --guidance``; a model trained without text dropout is refused in one line by both."""
+    import json
+    import sys
+    from pathlib import Path
+
+    from tgdt.cli import main
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import guidance_sweep
+
+    run = tmp_path / "runs" / "full" / "seed0"
+    assert main(_tiny_vel_fit(tiny_vel, run, 0.5)) == 0
+    (run / "done.json").write_text("{}")
+    out = tmp_path / "summary.json"
+    assert guidance_sweep.main([str(tmp_path / "runs"), "--weights", "0", "3", "--out", str(out)]) == 0
+    [none, strong] = [json.loads(p.read_text()) for p in sorted(run.glob("version_0/zero_shot/guidance_step4_w*.json"))]
+    assert (none["guidance"], strong["guidance"]) == (0.0, 3.0)
+    assert none["mean_return"] != strong["mean_return"]  # the weight reaches the actions
+    summary = json.loads(out.read_text())["weights"]
+    assert summary["3"]["per_seed"] == {"seed0": strong["mean_return"]}
+    [ckpt] = run.glob("version_0/checkpoints/last.ckpt")
+    assert main(["test", "--ckpt_path", str(ckpt), "--guidance", "3", "--output", str(tmp_path / "t.json")]) == 0
+    tested = json.loads((tmp_path / "t.json").read_text())
+    assert (tested["mean_return"], tested["guidance"]) == (strong["mean_return"], 3.0)
+    # the fit's own weight (0) takes the fit's last evaluation when there is one: the same episodes
+    assert main(["test", "--ckpt_path", str(ckpt), "--output", str(run / "version_0/zero_shot/val_step4.json")]) == 0
+    for p in run.glob("version_0/zero_shot/guidance_step4_w*.json"):
+        p.unlink()
+    assert guidance_sweep.main([str(tmp_path / "runs"), "--weights", "0"]) == 0
+    again = json.loads((run / "version_0/zero_shot/guidance_step4_w0.json").read_text())
+    assert again["reused"] == "val_step4.json" and again["mean_return"] == none["mean_return"]
+    # a fit without text dropout has no trained no-text branch to guide with
+    plain = tmp_path / "plain" / "full" / "seed0"
+    assert main(_tiny_vel_fit(tiny_vel, plain, 0.0)) == 0
+    (plain / "done.json").write_text("{}")
+    with pytest.raises(SystemExit) as err:
+        guidance_sweep.main([str(tmp_path / "plain"), "--weights", "1"])
+    assert "needs a model trained with text_dropout > 0" in str(err.value) and "\n" not in str(err.value)
+    [ckpt] = plain.glob("version_0/checkpoints/last.ckpt")
+    capsys.readouterr()
+    assert main(["test", "--ckpt_path", str(ckpt), "--guidance", "1"]) == 2
+    [line] = [x for x in capsys.readouterr().err.splitlines() if x.strip()]
+    assert line.startswith("tgdt test: error: guidance 1.0 needs a model trained with text_dropout > 0"), line

@@ -83,6 +83,9 @@ def _build_parser() -> argparse.ArgumentParser:
     test.add_argument("--target", default=None, type=_target,
                       help="the return an episode asks for: expert_mean, data_mean, data_q75, data_q90, data_max, "
                            "or a number for every task (default: the model's zero_shot_target)")
+    test.add_argument("--guidance", type=float, default=None,
+                      help="TG-DT: classifier-free guidance weight of the actions (default: the model's guidance; "
+                           "needs a model trained with text_dropout)")
     test.add_argument("--output", default=None, help="JSON file for the results (default: beside the checkpoint)")
     test.set_defaults(run=_run_test)
 
@@ -266,6 +269,10 @@ def _run_test(args: argparse.Namespace) -> int:
         raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
     check_folder(output.parent, f"the folder of --output {output}")
     module = _load_model(args)
+    if args.guidance is not None:
+        if not hasattr(module, "set_guidance"):
+            raise ValueError(f"--guidance is an option of TG-DT models, not of {type(module).__name__}")
+        module.set_guidance(args.guidance)
     result = module.zero_shot(tasks=args.tasks, episodes=args.episodes, seed=args.seed, progress=True, target=args.target)
     result["checkpoint" if args.ckpt_path else "model"] = source
     print(format_result(result))

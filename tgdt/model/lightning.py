@@ -242,6 +242,15 @@ class TGDTModule(
             # once, in batches, not a few per step; kept on disk for the next run
             self.text_encoder.precompute(datamodule.descriptions(), cache_dir=text_cache_dir())
 
+    def set_guidance(self, weight: float) -> None:
+        """Evaluate with classifier-free guidance ``weight`` from now on (see ``guidance``; 0: none).
+
+        Guidance changes how actions are read from the decoder, not the weights, so a trained model
+        can be evaluated at any weight; one it cannot take (no ``text_dropout`` in training) is one line.
+        """
+        check_options({**self.hparams, "guidance": weight})
+        self.hparams["guidance"] = float(weight)
+
     def make_policy(self, texts, target_returns):
         from tgdt.policy import TGDTPolicy
 

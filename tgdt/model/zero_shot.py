@@ -137,6 +137,8 @@ class ZeroShotModule(L.LightningModule):
         finally:
             self.train(was_training)
         result["zero_shot_target"] = target if target is not None else hp.get("zero_shot_target", "expert_mean")
+        if hp.get("guidance"):  # TG-DT's classifier-free guidance weight, when it acts with one
+            result["guidance"] = float(hp.guidance)
         return result
 
     def validation_step(self, batch, batch_idx: int) -> None:
