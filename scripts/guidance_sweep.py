@@ -65,11 +65,16 @@ def main(argv: list[str] | None = None) -> int:
                 result.update(global_step=step, checkpoint=str(ckpt), guidance=w)
                 write_result(result, out)
             print(f"{run} w={w:g}: " + format_result(result).splitlines()[-1], flush=True)
-            summary.setdefault(f"{w:g}", {})[run.name] = result["mean_return"]
+            summary.setdefault(f"{w:g}", {})[run.name] = result
     if args.out:
-        table = {w: {"per_seed": seeds, "mean": statistics.mean(seeds.values()),
-                     "std": statistics.stdev(seeds.values()) if len(seeds) > 1 else 0.0}
-                 for w, seeds in summary.items()}
+        table = {}
+        for w, results in summary.items():
+            returns = {seed: r["mean_return"] for seed, r in results.items()}
+            table[w] = {"per_seed": returns, "mean": statistics.mean(returns.values()),
+                        # population std over seeds, as scripts/acceptance_report.py tables it
+                        "std": statistics.pstdev(returns.values()),
+                        # requested vs achieved task quantity (speed, heading), where the benchmark has one
+                        "goal_following": {seed: r["goal_following"] for seed, r in results.items() if "goal_following" in r}}
         report = {"runs": str(args.runs), "variant": args.variant, "cpu": cpu(), "weights": table}
         write_text_atomic(args.out, json.dumps(report, indent=2) + "\n")
         for w, row in table.items():
