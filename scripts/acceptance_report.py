@@ -48,23 +48,10 @@ def dataset_return(benchmark: str, quality: str, tasks) -> dict:
 
 def random_return(benchmark: str, tasks, episodes: int, seed: int) -> dict:
     """A uniform random policy through tgdt.evaluation.evaluate: the same tasks, seeds and episodes as the models."""
-    from tgdt.evaluation import ZeroShotTask, evaluate
+    from tgdt.evaluation import reference_return
     from tgdt.tasks import load_suite
 
-    suite = load_suite(benchmark)
-    act_dim = suite.make_env(tasks[0]).action_space.shape[0]
-
-    class Random:
-        def __init__(self, n):
-            self.n, self.rng = n, np.random.default_rng(seed)
-
-        def reset(self):
-            pass
-
-        def act(self, observations, rewards=None):
-            return self.rng.uniform(-1, 1, size=(self.n, act_dim)).astype(np.float32)
-
-    result = evaluate(lambda texts, targets: Random(len(texts)), suite, [ZeroShotTask(t, "", 0.0) for t in tasks], episodes, seed)
+    result = reference_return(load_suite(benchmark), tasks, episodes, seed, "random")
     return {k: result[k] for k in ("mean_return", "success_rate") if k in result}
 
 

@@ -318,3 +318,43 @@ def test_guidance_sweep_evaluates_each_weight_of_a_text_dropout_fit(tiny_vel, tm
     assert main(["test", "--ckpt_path", str(ckpt), "--guidance", "1"]) == 2
     [line] = [x for x in capsys.readouterr().err.splitlines() if x.strip()]
     assert line.startswith("tgdt test: error: guidance 1.0 needs a model trained with text_dropout > 0"), line
+
+
+def test_reference_policies_act_as_named_through_the_one_evaluation():
+    """reference_return's "zero" policy is zero torque at every step (the return of a hand-rolled zero-action
+    episode with the same reset seeds), "random" is not, and an unknown kind is refused in one line."""
+    from tgdt.evaluation import reference_return
+    from tgdt.tasks import load_suite
+
+    suite = load_suite("cheetah_vel")
+    task = suite.test_tasks[0]
+    zero = reference_return(suite, [task], episodes=2, seed=5, kind="zero")
+    expected = []
+    for episode in range(2):
+        env = suite.make_env(task)
+        env.reset(seed=5 + episode)  # evaluate resets episode i with seed + i
+        total, done = 0.0, False
+        while not done:
+            _, reward, terminated, truncated, _ = env.step(np.zeros(env.action_space.shape, np.float32))
+            total += reward
+            done = terminated or truncated
+        expected.append(total)
+    assert np.isclose(zero["mean_return"], np.mean(expected))
+    random = reference_return(suite, [task], episodes=2, seed=5, kind="random")
+    assert not np.isclose(random["mean_return"], zero["mean_return"])
+    with pytest.raises(ValueError, match="reference policy 'still' is unknown; one of random, zero"):
+        reference_return(suite, [task], episodes=1, kind="still")
+
+
+def test_reference_policies_script_refuses_a_val_split_of_test_tasks(capsys):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import reference_policies
+
+    with pytest.raises(SystemExit) as exit_info:
+        reference_policies.main(["ant_dir", "--val", "ant_dir=6,14"])  # 6 is a test task
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "error: --val ant_dir: val_tasks must be training tasks of 'ant_dir'; got [6, 14]" in err

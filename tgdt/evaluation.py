@@ -97,6 +97,38 @@ def evaluate(
     return summarise(suite, tasks, episodes, seed, per_episode)
 
 
+REFERENCE_POLICIES = ("random", "zero")  # policies that read nothing: the floors a model's return is read against
+
+
+class ReferencePolicy:
+    """A batched policy that reads neither text nor observation: uniform random actions in [-1, 1]
+    (seeded) or zero actions (no joint torque; on Meta-World the arm holds still)."""
+
+    def __init__(self, n: int, act_dim: int, kind: str = "random", seed: int = 0):
+        if kind not in REFERENCE_POLICIES:
+            raise ValueError(f"reference policy {kind!r} is unknown; one of {', '.join(REFERENCE_POLICIES)}")
+        self.n, self.act_dim, self.kind, self.rng = n, act_dim, kind, np.random.default_rng(seed)
+
+    def reset(self) -> None:
+        pass
+
+    def act(self, observations: np.ndarray, rewards: np.ndarray | None = None) -> np.ndarray:
+        if self.kind == "zero":
+            return np.zeros((self.n, self.act_dim), np.float32)
+        return self.rng.uniform(-1, 1, size=(self.n, self.act_dim)).astype(np.float32)
+
+
+def reference_return(suite: TaskSuite, tasks: Sequence[int], episodes: int = 50, seed: int = 0,
+                     kind: str = "random", max_envs: int | None = None) -> dict:
+    """:func:`evaluate` of a :class:`ReferencePolicy` on ``tasks`` (any task ids of ``suite``): the same
+    episodes, seeds and metrics as a model's zero-shot evaluation, so the figures sit beside it."""
+    if kind not in REFERENCE_POLICIES:
+        raise ValueError(f"reference policy {kind!r} is unknown; one of {', '.join(REFERENCE_POLICIES)}")
+    act_dim = suite.make_env(tasks[0]).action_space.shape[0]
+    return evaluate(lambda texts, targets: ReferencePolicy(len(texts), act_dim, kind, seed), suite,
+                    [ZeroShotTask(t, "", 0.0) for t in tasks], episodes, seed, max_envs=max_envs)
+
+
 # What each family's episodes record besides the return: per-step info summed over the episode's
 # steps (divided by its length: a mean per step), for the goal-following metrics (goal_metrics).
 GOAL_INFO = {"cheetah_vel": ("x_velocity",), "cheetah_dir": ("x_velocity",), "ant_dir": ("x_velocity", "y_velocity")}
