@@ -26,12 +26,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, help="summary JSON (per weight: each seed's return, mean and std)")
     args = p.parse_args(argv)
 
+    import json
+
     import torch
 
     from tgdt.evaluation import format_result, write_result
     from tgdt.model.lightning import TGDTModule
-    import json
-
     from tgdt.utils.io import write_text_atomic
     from tgdt.utils.machine import cpu
 

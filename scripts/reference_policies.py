@@ -38,8 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     from tgdt.utils.machine import cpu
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    benchmarks = available_suites()
-    p.add_argument("benchmarks", nargs="+", choices=benchmarks)
+    p.add_argument("benchmarks", nargs="+", choices=available_suites())
     p.add_argument("--val", action="append", type=_val, default=[],
                    help="also a val_tasks split, <benchmark>=<task>,<task>,... (training tasks held out)")
     p.add_argument("--episodes", type=int, default=50, help="episodes per task (default 50, as the models')")
@@ -51,11 +50,9 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--episodes {args.episodes}: give a positive number of episodes")
     splits = [(b, "test", list(load_suite(b).test_tasks)) for b in args.benchmarks]
     for benchmark, tasks in args.val:
-        if benchmark not in benchmarks:
-            p.error(f"--val {benchmark}: unknown benchmark; one of {', '.join(benchmarks)}")
         try:
             load_suite(benchmark).validation_split(tasks)
-        except ValueError as err:  # not training tasks of the benchmark: one line
+        except ValueError as err:  # an unknown benchmark, or tasks that are not its training tasks: one line
             p.error(f"--val {benchmark}: {err}")
         splits.append((benchmark, "val", sorted(tasks)))
 
