@@ -111,6 +111,30 @@ def test_number_features_mark_each_numbers_tokens_with_its_value(tmp_path):
     assert len(list(tmp_path.glob("*.pt"))) == 2  # cached apart from the same encoder without number features
 
 
+def test_angle_features_mark_only_numbers_in_degrees_and_wrap_at_360(tmp_path):
+    from tgdt.model.text_encoder import ANGLE_FEATURES, NUMBER_FEATURES, PretrainedTextEncoder, angle_features
+
+    f = angle_features(torch.tensor([355.0, 5.0, 185.0, 90.0, float("nan")]))
+    assert f.shape == (5, ANGLE_FEATURES) and torch.equal(f[4], torch.zeros(ANGLE_FEATURES))
+    assert (f[0] - f[1]).norm() < 0.5 < 2 < (f[0] - f[2]).norm()  # 355 and 5 degrees point alike, 185 does not
+    torch.testing.assert_close(f[3], torch.tensor([1.0, 0.0, -1.0, 1.0, 0.0]), atol=1e-6, rtol=0)  # cos, cos 2x, sin, sin 2x
+    text = "walking in the direction of around 105 degrees, then 5° and 355 deg, for a return of 398.3 in 200 steps"
+    for digits in (False, True):
+        enc = PretrainedTextEncoder(angles=True, digits=digits)
+        states, _ = enc._encode([text])
+        assert states.shape[-1] == enc.width == enc.model.config.hidden_size + ANGLE_FEATURES
+        flags = states[0, :, -ANGLE_FEATURES]
+        # "1 0 5", "5", "3 5 5" with digits; "105", "5", "355" without; never the return or the step count
+        assert int(flags.sum()) == (7 if digits else 3), digits
+        on = states[0, flags > 0, -ANGLE_FEATURES:]
+        torch.testing.assert_close(on[-1], angle_features(torch.tensor([355.0]))[0])
+    both = PretrainedTextEncoder(angles=True, numbers=True)
+    assert both.width == both.model.config.hidden_size + NUMBER_FEATURES + ANGLE_FEATURES
+    both.precompute([text], cache_dir=tmp_path)
+    PretrainedTextEncoder(numbers=True).precompute([text], cache_dir=tmp_path)
+    assert len(list(tmp_path.glob("*.pt"))) == 2  # cached apart from the encoder without angle features
+
+
 BENCHMARKS = ("cheetah_dir", "cheetah_vel", "ant_dir", "ml10", "ml45")
 
 

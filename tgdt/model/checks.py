@@ -69,8 +69,8 @@ def check_options(options: dict) -> None:
         fail("eval_precision", "'32' or 'bf16'")
     if options["zero_shot_target"] not in ZERO_SHOT_TARGETS:
         fail("zero_shot_target", "one of " + ", ".join(repr(t) for t in ZERO_SHOT_TARGETS))
-    for name in ("tbc", "tbm", "text"):
-        if not isinstance(options[name], bool):
+    for name in ("tbc", "tbm", "text", "text_digits", "text_numbers", "text_angles"):
+        if name in options and not isinstance(options[name], bool):
             fail(name, "true or false")
     tasks = options["eval_tasks"]
     if tasks is not None and not (isinstance(tasks, (list, tuple)) and tasks and all(integer(t) for t in tasks)):

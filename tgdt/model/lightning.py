@@ -36,14 +36,15 @@ from tgdt.model.zero_shot import ZeroShotModule, decay_groups, lr_factor
 
 __all__ = ["TGDTModule", "decay_groups", "lr_factor"]
 
-def _build_text_encoder(name: str, trainable_layers: int, digits: bool = False, numbers: bool = False) -> PretrainedTextEncoder:
+def _build_text_encoder(name: str, trainable_layers: int, digits: bool = False, numbers: bool = False,
+                        angles: bool = False) -> PretrainedTextEncoder:
     """The pretrained text encoder, loaded without a progress bar; a folder without a model is one line."""
     from transformers.utils import logging as hf_logging
 
     bar = hf_logging.is_progress_bar_enabled()
     hf_logging.disable_progress_bar()
     try:
-        encoder = PretrainedTextEncoder(name, trainable_layers, digits=digits, numbers=numbers)
+        encoder = PretrainedTextEncoder(name, trainable_layers, digits=digits, numbers=numbers, angles=angles)
     except (OSError, ValueError) as err:  # transformers: damaged or missing model or tokenizer files
         first = (str(err).strip().splitlines() or [type(err).__name__])[0]
         raise ValueError(first if repr(name) in first else f"text_encoder {name!r}: cannot load it ({first})") from err
@@ -84,6 +85,7 @@ class TGDTModule(
         text_trainable_layers: int = 0,
         text_digits: bool = False,
         text_numbers: bool = False,
+        text_angles: bool = False,
         tbc: bool = True,
         tbm: bool = True,
         text: bool = True,
@@ -131,6 +133,9 @@ class TGDTModule(
                 :func:`tgdt.model.text_encoder.split_digits` and conf/README.md.
             text_numbers: every number's tokens also carry sines and cosines of its value
                 (:func:`tgdt.model.text_encoder.number_features`), so nearby numbers read alike.
+            text_angles: every number in degrees ("105 degrees") also carries cos and sin of the angle
+                and of twice it (:func:`tgdt.model.text_encoder.angle_features`): the unit says it is
+                periodic. Not in the paper; conf/README.md has the measured choice.
             tbc, tbm: train with the contrastive / matching losses (ablation switches).
             text: False trains the text-off control (no task information at all).
             weight_tbc, weight_tbm, weight_dt: loss weights (paper: all 1).
@@ -158,7 +163,8 @@ class TGDTModule(
         check_options(locals())  # every bad value in one line, before anything is built
         super().__init__()
         self.save_hyperparameters()
-        self.text_encoder = _build_text_encoder(text_encoder, text_trainable_layers, text_digits, text_numbers)
+        self.text_encoder = _build_text_encoder(text_encoder, text_trainable_layers, text_digits, text_numbers,
+                                                text_angles)
         self.model = TGDT(
             TGDTConfig(state_dim=state_dim, act_dim=act_dim, text_width=self.text_encoder.width,
                        context_length=context_length, width=width, layers=layers, heads=heads, dropout=dropout,

@@ -31,6 +31,11 @@ NUMBER_PERIODS = (0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 
 NUMBER_FEATURES = 1 + 2 * len(NUMBER_PERIODS)  # an "is a number" channel, then sin and cos per period
 _NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
 _SPLIT_NUMBER = re.compile(r"-?\d(?: ?\d)*(?:\.\d(?: ?\d)*)?")  # the same, once split_digits spaced it
+# angle features (``angles=True``): a number in degrees ("105 degrees", "105 deg", "105°") is an angle, and
+# its tokens also carry cos and sin of it and of twice it: 355 and 5 degrees read alike, as they point alike
+ANGLE_HARMONICS = (1, 2)
+ANGLE_FEATURES = 1 + 2 * len(ANGLE_HARMONICS)  # an "is an angle" channel, the harmonics' cosines, their sines
+_DEGREES = re.compile(r"\s*(?:degrees?\b|deg\b|°)", re.IGNORECASE)
 
 
 def number_features(values: torch.Tensor) -> torch.Tensor:
@@ -46,6 +51,20 @@ def number_features(values: torch.Tensor) -> torch.Tensor:
     angle = 2 * torch.pi * torch.nan_to_num(v)[..., None] / periods  # (..., P)
     out = torch.cat([is_number[..., None].double(), angle.sin(), angle.cos()], -1)
     return (out * is_number[..., None]).float()
+
+
+def angle_features(degrees: torch.Tensor) -> torch.Tensor:
+    """(...,) angles in degrees, NaN where a token is no angle -> (..., ANGLE_FEATURES); zeros for NaN.
+
+    The unit tells the geometry: an angle is periodic, so its features are those a task oracle is given
+    (cos and sin of the direction, here with the second harmonic too), where :func:`number_features` puts
+    355 and 5 at opposite ends of the number line.
+    """
+    v = degrees.to(torch.float64)
+    is_angle = ~torch.isnan(v)
+    theta = torch.deg2rad(torch.nan_to_num(v))[..., None] * torch.tensor(ANGLE_HARMONICS, dtype=torch.float64)
+    out = torch.cat([is_angle[..., None].double(), theta.cos(), theta.sin()], -1)
+    return (out * is_angle[..., None]).float()
 
 
 def split_digits(text: str) -> str:
@@ -83,11 +102,14 @@ class PretrainedTextEncoder(nn.Module):
     """``texts -> (token states (B, L, D), mask (B, L))`` of a pretrained BERT-like encoder."""
 
     def __init__(self, name: str = DEFAULT_TEXT_ENCODER, trainable_layers: int = 0, digits: bool = False,
-                 numbers: bool = False):
+                 numbers: bool = False, angles: bool = False):
         """``digits``: numbers reach the encoder one token per digit (:func:`split_digits`).
 
         ``numbers``: each token state gets NUMBER_FEATURES more channels, :func:`number_features` of the
         value of the number it is part of (zeros elsewhere); ``width`` counts them.
+
+        ``angles``: each token state gets ANGLE_FEATURES more channels (after the number features),
+        :func:`angle_features` of the number in degrees it is part of (zeros elsewhere).
         """
         super().__init__()
         from transformers import AutoModel, AutoTokenizer
@@ -98,8 +120,9 @@ class PretrainedTextEncoder(nn.Module):
         model = AutoModel.from_pretrained(path)
         # BLIP models wrap a BERT-like text encoder (text_encoder in the ITM model, text_model in BlipModel)
         self.model = getattr(model, "text_encoder", None) or getattr(model, "text_model", None) or model
-        self.numbers = bool(numbers)
-        self.width = self.model.config.hidden_size + (NUMBER_FEATURES if self.numbers else 0)
+        self.numbers, self.angles = bool(numbers), bool(angles)
+        self.width = (self.model.config.hidden_size + (NUMBER_FEATURES if self.numbers else 0)
+                      + (ANGLE_FEATURES if self.angles else 0))
         self.max_tokens = int(getattr(self.model.config, "max_position_embeddings", 512))
         self.trainable_layers = trainable_layers
         self.digits = bool(digits)
@@ -168,6 +191,7 @@ class PretrainedTextEncoder(nn.Module):
             head = [str(self.identity()["weights_sha256"]), f"max_tokens={self.max_tokens}"]
             head += ["split_digits"] if self.digits else []  # (the key of a cache made without these is unchanged)
             head += [f"numbers={NUMBER_PERIODS}"] if self.numbers else []
+            head += [f"angles={ANGLE_HARMONICS}"] if self.angles else []
             key = hashlib.sha256("\n".join([*head, *missing]).encode()).hexdigest()[:24]
             path = Path(cache_dir).expanduser() / f"{key}.pt"
             if path.is_file():
@@ -202,21 +226,28 @@ class PretrainedTextEncoder(nn.Module):
             texts = [split_digits(t) for t in texts]
         self._warn_if_truncated(texts)
         batch = self.tokenizer(texts, padding=True, truncation=True, max_length=self.max_tokens, return_tensors="pt",
-                               return_offsets_mapping=self.numbers)
+                               return_offsets_mapping=self.numbers or self.angles)
         offsets = batch.pop("offset_mapping", None)
         batch = batch.to(device)
         states = self.model(input_ids=batch["input_ids"], attention_mask=batch["attention_mask"]).last_hidden_state
         if self.numbers:
             values = self.token_values(texts, offsets)  # (B, L)
             states = torch.cat([states, number_features(values).to(states)], -1)
+        if self.angles:
+            degrees = self.token_values(texts, offsets, unit=_DEGREES)  # (B, L)
+            states = torch.cat([states, angle_features(degrees).to(states)], -1)
         return states, batch["attention_mask"].bool()
 
-    def token_values(self, texts: list[str], offsets: torch.Tensor) -> torch.Tensor:
-        """(B, L) the value of the number each token belongs to (NaN: no number), from the tokens' character spans."""
+    def token_values(self, texts: list[str], offsets: torch.Tensor, unit: re.Pattern | None = None) -> torch.Tensor:
+        """(B, L) the value of the number each token belongs to (NaN: no number), from the tokens' character spans.
+
+        ``unit``: only numbers that this pattern matches right after (e.g. degrees) count.
+        """
         pattern = _SPLIT_NUMBER if self.digits else _NUMBER
         values = torch.full(offsets.shape[:2], float("nan"), dtype=torch.float64)
         for i, text in enumerate(texts):
-            spans = [(m.start(), m.end(), float(m.group().replace(" ", ""))) for m in pattern.finditer(text)]
+            spans = [(m.start(), m.end(), float(m.group().replace(" ", ""))) for m in pattern.finditer(text)
+                     if unit is None or unit.match(text, m.end())]
             for j, (a, b) in enumerate(offsets[i].tolist()):
                 if b > a:  # special and padding tokens span nothing
                     for start, end, value in spans:
