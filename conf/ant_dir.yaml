@@ -20,6 +20,7 @@ model:
   tbc: true
   tbm: true
   text: true
+  text_angles: true          # not in the paper: "105 degrees" also reads as cos/sin of 105 deg; chosen on val_tasks (conf/README.md)
   lr: 5.0e-4                # paper 1e-4; chosen on Ant-dir's val_tasks split (conf/README.md)
   weight_decay: 1.0e-4
   warmup_steps: 100          # paper 10k over 5000 iterations; see conf/README.md

@@ -12,7 +12,8 @@ or the held-out training tasks of a val_tasks split), success rate on Meta-World
 per-pair-type ranking accuracies averaged over the run's last 100 logged steps; then mean and
 (population) std over seeds. Beside them: a uniform random policy through the same evaluation
 (same tasks, seeds and episodes) and the offline datasets' own mean return on those tasks (read here
-for the comparison only; no model ever sees test-task data). The learning curves (every evaluation
+for the comparison only; no model ever sees test-task data); both are taken from --out's previous JSON
+where its tasks match, so a report needs no dataset it already read. The learning curves (every evaluation
 of every run, mean and std over seeds) go to a PNG beside the JSON, and one PNG per benchmark.
 """
 
@@ -182,7 +183,12 @@ def main() -> None:
             entry["random"] = cached["random"]
         else:
             entry["random"] = random_return(benchmark, tasks, first["episodes_per_task"], first["seed"])
-        entry["dataset"] = {q: dataset_return(benchmark, q, tasks) for q in (args.quality, "expert")}
+        # the datasets' own returns, read once: a later report (or a machine without every dataset) reuses them
+        qualities = (args.quality, "expert")
+        if cached.get("tasks") == tasks and all(q in cached.get("dataset", {}) for q in qualities):
+            entry["dataset"] = {q: cached["dataset"][q] for q in qualities}
+        else:
+            entry["dataset"] = {q: dataset_return(benchmark, q, tasks) for q in qualities}
         report["benchmarks"][benchmark] = entry
         for variant, v in entry["variants"].items():
             per_seed = ", ".join(f"{s['mean_return']:.1f}" for s in v["seeds"].values())
