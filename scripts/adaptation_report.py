@@ -66,7 +66,7 @@ def main() -> None:
 
 def _order(name: str):
     strategy, n = name.split("_")[:2]
-    return (strategy != "share", int(n), name)
+    return ({"share": 0, "share-random": 1}.get(strategy, 2), int(n), name)
 
 
 def _label(name: str) -> str:
@@ -75,6 +75,8 @@ def _label(name: str) -> str:
         return _label(f"{strategy}_{n}") + f" ({'_'.join(tag)})"
     if strategy == "share":
         return "zero-shot" if n == "0" else f"data sharing K={n}"
+    if strategy == "share-random":
+        return f"data sharing K={n}, random trajectories (control)"
     return f"few-shot, {n} episode{'s' if n != '1' else ''}"
 
 
@@ -88,7 +90,7 @@ def plot(benchmark: str, entry: dict, path: Path) -> None:
         print("matplotlib is not installed (pip install -e '.[plots]'): no figure")
         return
     # the untagged settings (tagged ones compare fine-tuning options: table only)
-    share = sorted(((int(k.split("_")[1]), v) for k, v in entry.items() if k.startswith("share") and k.count("_") == 1),
+    share = sorted(((int(k.split("_")[1]), v) for k, v in entry.items() if k.split("_")[0] == "share" and k.count("_") == 1),
                    key=lambda x: x[0])
     fig, ax = plt.subplots(figsize=(5, 3.5))
     if share:

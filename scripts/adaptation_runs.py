@@ -4,7 +4,8 @@
     python scripts/adaptation_report.py          # -> results/adaptation.{json,md}, results/figures/adaptation_*.png
 
 For each benchmark, seed and setting (``share:K``: data sharing with K training trajectories, K = 0
-being plain zero-shot; ``few-shot:N``: N test-task trajectories), ``tgdt.adaptation.adapt`` on the
+being plain zero-shot; ``share-random:K``: the control, K training trajectories drawn at random;
+``few-shot:N``: N test-task trajectories), ``tgdt.adaptation.adapt`` on the
 last checkpoint of ``runs/acceptance/<benchmark>/full/seed<N>`` (``tgdt fit --config
 conf/<benchmark>.yaml``, medium data), evaluated with the config's ``zero_shot_target``. Writes
 ``results/adaptation/runs/<benchmark>/seed<N>/<setting>.json``; a run whose JSON exists is skipped,
@@ -58,6 +59,9 @@ def main() -> None:
             module = None
             for setting in args.settings:
                 strategy, n = setting.split(":")
+                if strategy not in ("share", "share-random", "few-shot"):
+                    raise SystemExit(f"unknown setting {setting!r}: share:K, share-random:K or few-shot:N")
+                retrieval = "random" if strategy == "share-random" else "nearest"
                 out = Path(args.out) / benchmark / f"seed{seed}" / f"{strategy}_{n}{'_' + args.tag if args.tag else ''}.json"
                 if out.exists():
                     continue
@@ -65,7 +69,8 @@ def main() -> None:
                     module = load_with_config_target(ckpts[-1])
                 start = time.perf_counter()
                 lr = args.lr if args.lr is not None else FEW_SHOT_LR.get(benchmark, LR) if strategy == "few-shot" else LR
-                result = adapt(module, strategy, k=int(n) if strategy == "share" else 0,
+                result = adapt(module, "few-shot" if strategy == "few-shot" else "share",
+                               k=0 if strategy == "few-shot" else int(n), retrieval=retrieval,
                                episodes=int(n) if strategy == "few-shot" else 1, steps=args.steps, lr=lr,
                                seed=seed, target=args.target if strategy == "few-shot" or n != "0" else "model",
                                quality=args.quality)

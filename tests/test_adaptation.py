@@ -88,6 +88,26 @@ def test_data_sharing_trains_on_the_nearest_training_trajectories_described_as_t
         assert f"{own.episode_return:.1f}" in episode.meta["description"]
 
 
+def test_random_retrieval_is_the_control_seeded_draws_of_training_trajectories(pretrained, tiny_vel):
+    """retrieval="random": k training trajectories drawn per (seed, task), described as the test task."""
+    def chosen(task, seed, retrieval="random"):
+        callback = DataSharing(task=task, k=3, steps=1, lr=1e-3, retrieval=retrieval, seed=seed)
+        _, data = _finetune(TGDTModule.from_checkpoint(pretrained), callback, tiny_vel)
+        return [(c["task"], c["index"]) for c in callback.chosen], callback, data
+
+    first, callback, data = chosen(26, seed=0)
+    assert chosen(26, seed=0)[0] == first  # repeatable
+    assert chosen(26, seed=1)[0] != first and chosen(2, seed=0)[0] != first  # redrawn per seed and per task
+    assert chosen(26, seed=0, retrieval="nearest")[0] != first
+    train_tasks = set(TGDTModule.from_checkpoint(pretrained).evaluation_suite().train_tasks)
+    assert len(set(first)) == 3 and {t for t, _ in first} <= train_tasks
+    assert all(c["similarity"] is None for c in callback.chosen)
+    query = TGDTModule.from_checkpoint(pretrained).zero_shot_tasks([26])[0].description.split(" Its corresponding")[0]
+    assert all(e.meta["description"].split(" Its corresponding")[0] == query for e in data.train_episodes[26])
+    with pytest.raises(ValueError, match="retrieval must be one of nearest, random, got 'best'"):
+        DataSharing(task=26, retrieval="best")
+
+
 def test_nearest_trajectories_ranks_by_similarity_and_refuses_k_0(pretrained, tiny_vel):
     module = TGDTModule.from_checkpoint(pretrained)
     data = _data(tiny_vel)

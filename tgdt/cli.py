@@ -97,6 +97,9 @@ def _build_parser() -> argparse.ArgumentParser:
                        help="share: the k training trajectories with the nearest descriptions (no test-task data); "
                        "few-shot: --episodes trajectories of the test task")
     adapt.add_argument("--k", type=int, default=2, help="share: training trajectories to fine-tune on (0: plain zero-shot)")
+    adapt.add_argument("--retrieval", default="nearest", choices=("nearest", "random"),
+                       help="share: the trajectories with the nearest descriptions (the paper's), or k drawn at random "
+                       "(the control for the description's part)")
     adapt.add_argument("--episodes", type=int, default=5, help="few-shot: test-task trajectories to fine-tune on")
     adapt.add_argument("--steps", type=int, default=200, help="fine-tuning optimiser steps per test task")
     adapt.add_argument("--lr", type=float, default=1e-4, help="fine-tuning AdamW learning rate (constant)")
@@ -310,7 +313,7 @@ def _run_adapt(args: argparse.Namespace) -> int:
     result = adapt(module, args.strategy, args.tasks, k=args.k, episodes=args.episodes, steps=args.steps, lr=args.lr,
                    batch_size=args.batch_size, seed=args.seed, eval_episodes=args.eval_episodes,
                    eval_seed=args.eval_seed, quality=args.quality, target=args.target,
-                   data_root=args.data_root)
+                   retrieval=args.retrieval, data_root=args.data_root)
     result["checkpoint" if args.ckpt_path else "model"] = source
     print(f"adapted ({args.strategy}, {what}, {args.steps} steps at lr {args.lr}) then " + format_result(result))
     print(f"written to {write_result(result, output)}")

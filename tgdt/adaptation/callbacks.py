@@ -26,6 +26,7 @@ from lightning.pytorch.callbacks import BaseFinetuning
 # of its own (``decoder_tokens="own"``) trains those too.
 DECODER = ("decoder_blocks", "decoder_norm", "action_head", "decoder_tokens")
 TARGETS = ("model", "episodes_max", "episodes_mean")  # what an adapted copy asks for (DecoderFinetuning)
+RETRIEVALS = ("nearest", "random")  # which training trajectories data sharing takes (DataSharing)
 
 
 def decoder_names(model) -> list[str]:
@@ -146,16 +147,22 @@ class DataSharing(DecoderFinetuning):
     (:func:`~tgdt.retrieval.nearest_trajectories`), each described as the test task at
     that trajectory's own return (the test description with its return slot filled as training
     descriptions fill theirs), so the decoder learns from them *conditioned on the test description*.
+
+    ``retrieval="random"`` is the control for the description's part in this: ``k`` training
+    trajectories drawn uniformly (seeded by ``seed`` and the task), described and trained on in the
+    same way. Not in the paper.
     """
 
     strategy = "share"
 
     def __init__(self, task: int, k: int = 2, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0,
-                 target: str = "model"):
+                 target: str = "model", retrieval: str = "nearest", seed: int = 0):
         super().__init__(task, steps, lr, warmup_steps, target)
         if isinstance(k, bool) or not isinstance(k, int) or k < 1:
             raise ValueError(f"k must be a positive number of training trajectories, got {k!r} (k = 0 is plain zero-shot)")
-        self.k = k
+        if retrieval not in RETRIEVALS:
+            raise ValueError(f"retrieval must be one of {', '.join(RETRIEVALS)}, got {retrieval!r}")
+        self.k, self.retrieval, self.seed = k, retrieval, seed
 
     def episodes(self, datamodule, pl_module) -> list:
         from tgdt.model.checks import text_cache_dir
@@ -166,7 +173,10 @@ class DataSharing(DecoderFinetuning):
         # the set training cached on disk (same data module, same texts): read, not re-encoded; a
         # no-op when the cache is already in memory (adapt() shares one across its copies)
         pl_module.text_encoder.precompute(datamodule.descriptions(), cache_dir=text_cache_dir())
-        nearest = nearest_trajectories(pl_module, query, datamodule.train_episodes, self.k)
+        if self.retrieval == "nearest":
+            nearest = nearest_trajectories(pl_module, query, datamodule.train_episodes, self.k)
+        else:
+            nearest = random_trajectories(datamodule.train_episodes, self.k, (self.seed, self.task))
         train_stats = {int(t): TaskStats(**s) for t, s in pl_module.evaluation_context["train_stats"].items()}
         stats = infer_task_stats(datamodule.suite, self.task, train_stats)
         shared, self.chosen = [], []
@@ -174,6 +184,19 @@ class DataSharing(DecoderFinetuning):
             e = datamodule.train_episodes[task][index]
             text = describe_trajectory(datamodule.suite, self.task, stats, e.episode_return).text
             shared.append(dataclasses.replace(e, meta={**e.meta, "description": text, "shared_from_task": task}))
-            self.chosen.append({"task": task, "index": index, "similarity": round(similarity, 4),
+            self.chosen.append({"task": task, "index": index,
+                                "similarity": None if similarity is None else round(similarity, 4),
                                 "return": round(e.episode_return, 3)})
         return shared
+
+
+def random_trajectories(episodes: dict[int, list], k: int, seed) -> list[tuple[int, int, None]]:
+    """``k`` trajectories of ``episodes`` ({task: [Episode]}) drawn uniformly without replacement, as
+    (task, index, None): :func:`~tgdt.retrieval.nearest_trajectories`'s shape, with no similarity."""
+    import numpy as np
+
+    keys = [(t, i) for t in sorted(episodes) for i in range(len(episodes[t]))]
+    if not 0 < k <= len(keys):
+        raise ValueError(f"k must be between 1 and the {len(keys)} training trajectories, got {k}")
+    picked = np.random.default_rng(seed).choice(len(keys), size=k, replace=False)
+    return [(*keys[j], None) for j in picked]

@@ -22,6 +22,7 @@ def adapt(
     eval_seed: int | None = None,
     quality: str | None = None,
     target: str = "model",
+    retrieval: str = "nearest",
     data_root: str | None = None,
     progress: bool = False,
 ) -> dict:
@@ -41,6 +42,8 @@ def adapt(
             the model was trained on).
         target: what each adapted copy asks for: "model" (its zero_shot_target), "episodes_max"
             or "episodes_mean" (of the episodes it was fine-tuned on); see DecoderFinetuning.
+        retrieval: share: "nearest" (the paper's: the nearest descriptions) or "random" (the control:
+            k training trajectories drawn uniformly); see DataSharing.
     """
     import lightning as L
     import torch
@@ -55,6 +58,10 @@ def adapt(
     for name, value in (("k", k), ("batch_size", batch_size)):
         if isinstance(value, bool) or not isinstance(value, int) or value < (0 if name == "k" else 1):
             raise ValueError(f"{name} must be an integer >= {0 if name == 'k' else 1}, got {value!r}")
+    from tgdt.adaptation.callbacks import RETRIEVALS
+
+    if retrieval not in RETRIEVALS:
+        raise ValueError(f"retrieval must be one of {', '.join(RETRIEVALS)}, got {retrieval!r}")
     check_evaluation_options(tasks, eval_episodes, eval_seed)
     todo = module.zero_shot_tasks(tasks)
     n_eval = module.hparams.eval_episodes if eval_episodes is None else eval_episodes
@@ -63,7 +70,7 @@ def adapt(
     quality = quality or context.get("quality", "medium")
     settings = {"strategy": strategy, "steps": steps, "lr": lr, "batch_size": batch_size, "seed": seed,
                 "quality": quality, "target": target, "trained": decoder_names(module.model), "loss": "dt"}
-    settings.update({"k": k} if strategy == "share" else {"episodes": episodes})
+    settings.update({"k": k, "retrieval": retrieval} if strategy == "share" else {"episodes": episodes})
     if strategy == "share" and k == 0:  # plain zero-shot: nothing to fine-tune on
         result = module.zero_shot([t.task for t in todo], n_eval, first_seed, progress)
         result["adaptation"] = settings
@@ -74,7 +81,7 @@ def adapt(
                                    batch_size=batch_size, steps_per_epoch=steps, seed=seed, data_root=data_root)
     per_task = {}
     for j, task in enumerate(todo):
-        callback = (DataSharing(task.task, k, steps, lr, target=target) if strategy == "share"
+        callback = (DataSharing(task.task, k, steps, lr, target=target, retrieval=retrieval, seed=seed) if strategy == "share"
                     else FewShotFinetune(task.task, episodes, steps, lr, quality=quality, target=target))
         data = copy.copy(base)
         data.train_episodes = dict(base.train_episodes)  # the callback replaces the copy's, not base's
