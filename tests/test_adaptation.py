@@ -156,6 +156,7 @@ def test_tgdt_adapt_command_writes_the_test_json_with_what_was_adapted(pretraine
     (["--strategy", "few-shot", "--episodes", "0"], "--episodes must be positive, got 0"),
     (["--strategy", "few-shot", "--lr", "2"], "--lr must be in (0, 1), got 2.0"),
     (["--strategy", "share", "--tasks", "3"], "task 3 is not a test task of cheetah_vel"),
+    (["--strategy", "few-shot", "--retrieval", "random"], "--retrieval random applies to --strategy share only, not few-shot"),
 ])
 def test_tgdt_adapt_refuses_bad_input_in_one_line(pretrained, tiny_vel, tmp_path, capsys, args, message):
     code = main(["adapt", "--ckpt_path", str(pretrained), "--steps", "1", "--eval-episodes", "1",

@@ -300,7 +300,9 @@ def _run_adapt(args: argparse.Namespace) -> int:
             raise ValueError(f"--{name.replace('_', '-')} must be {'>= 0' if name == 'k' else 'positive'}, got {value}")
     if not 0 < args.lr < 1:
         raise ValueError(f"--lr must be in (0, 1), got {args.lr}")
-    what = f"k{args.k}" if args.strategy == "share" else f"episodes{args.episodes}"
+    if args.retrieval != "nearest" and args.strategy != "share":
+        raise ValueError(f"--retrieval {args.retrieval} applies to --strategy share only, not {args.strategy}")
+    what = (f"k{args.k}" + ("_random" if args.retrieval == "random" else "")) if args.strategy == "share" else f"episodes{args.episodes}"
     output = Path(args.output) if args.output else default_output.with_name(f"{default_output.name}.adapt_{args.strategy}_{what}.json")
     if output.is_dir():
         raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
