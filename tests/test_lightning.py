@@ -282,3 +282,42 @@ def test_without_weight_averaging_the_fit_ends_on_its_last_step(text_module):
               enable_model_summary=False, accelerator="cpu", callbacks=[raw]).fit(module, DataLoader(_stream(), batch_size=6))
     trained = [p.detach() for p in module.parameters() if p.requires_grad]
     assert all(torch.equal(a, b) for a, b in zip(trained, raw.raw[-1]))
+
+
+def test_the_last_dt_only_steps_train_the_dt_loss_alone(text_module):
+    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, lr=1e-2, dt_only_steps=2)
+    module.text_encoder = text_module.text_encoder
+    model = module.model
+    # only the alignment moves the match head, the projections and the temperature; the DT loss the action head
+    watched = [model.match_head.weight, model.encoders.text_proj.weight, model.log_temperature, model.action_head[0].weight]
+    snapshots, losses = [], []
+    step = module.model_step
+
+    def spy(batch):
+        out = step(batch)
+        losses.append(sorted(k for k in out if k.startswith("loss_")))
+        return out
+
+    module.model_step = spy
+
+    class Watch(L.Callback):
+        def on_train_batch_start(self, trainer, *args):
+            snapshots.append([p.detach().clone() for p in watched])
+
+    trainer = L.Trainer(max_steps=4, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, accelerator="cpu", callbacks=[Watch()])
+    trainer.fit(module, DataLoader(_stream(), batch_size=6))
+    snapshots.append([p.detach().clone() for p in watched])
+    assert losses == [["loss_dt", "loss_tbc", "loss_tbm"]] * 2 + [["loss_dt"]] * 2
+    for i, aligned in enumerate([True, True, False, False]):  # the step from snapshot i to i + 1
+        moved = [not torch.equal(a, b) for a, b in zip(snapshots[i], snapshots[i + 1])]
+        assert moved == [aligned] * 3 + [True], i
+
+
+@pytest.mark.parametrize("steps, message", [(4, "dt_only_steps 4 needs trainer.max_steps above it"), (-1, "dt_only_steps must be")])
+def test_dt_only_steps_must_leave_steps_for_the_alignment(text_module, steps, message):
+    with pytest.raises(ValueError, match=message):
+        module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, dt_only_steps=steps)
+        module.text_encoder = text_module.text_encoder
+        L.Trainer(max_steps=4, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                  enable_model_summary=False, accelerator="cpu").fit(module, DataLoader(_stream(), batch_size=6))

@@ -36,6 +36,8 @@ def check_options(options: dict) -> None:
     for name in ("tbm_anchors", "text_trainable_layers", "warmup_steps", "eval_seed"):
         if not (integer(options[name]) and options[name] >= 0):
             fail(name, "an integer >= 0")
+    if not (integer(options.get("dt_only_steps", 0)) and options.get("dt_only_steps", 0) >= 0):
+        fail("dt_only_steps", "an integer >= 0")
     if options["width"] % options["heads"]:
         fail("heads", f"a divisor of width {options['width']}")
     for name in ("dropout", "attention_dropout"):

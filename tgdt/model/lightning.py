@@ -92,6 +92,7 @@ class TGDTModule(
         weight_tbc: float = 1.0,
         weight_tbm: float = 1.0,
         weight_dt: float = 1.0,
+        dt_only_steps: int = 0,
         lr: float = 1e-4,
         weight_decay: float = 1e-4,
         warmup_steps: int = 10_000,
@@ -139,6 +140,11 @@ class TGDTModule(
             tbc, tbm: train with the contrastive / matching losses (ablation switches).
             text: False trains the text-off control (no task information at all).
             weight_tbc, weight_tbm, weight_dt: loss weights (paper: all 1).
+            dt_only_steps: the last ``dt_only_steps`` steps of the fit (of ``trainer.max_steps``) train the
+                DT loss alone: TBC and TBM are off, the decoder still reads the text. A final phase in
+                which the decoder fits the actions without the alignment losses' pull on the layers it
+                shares with the encoders (not in the paper; 0 trains as it does; conf/README.md has the
+                measured choice).
             lr, weight_decay, warmup_steps: AdamW and its linear warm-up (paper: 1e-4, 1e-4, 10k).
             lr_schedule: after the warm-up, "constant" (the paper) or "cosine": a cosine decay to
                 ``min_lr_ratio * lr`` at the trainer's last step (nanoGPT's schedule).
@@ -183,7 +189,7 @@ class TGDTModule(
 
     def model_step(self, batch: dict) -> dict[str, torch.Tensor]:
         hp = self.hparams
-        tbc, tbm = (self.use_tbc, self.use_tbm) if self.finetuning is None else (False, False)
+        tbc, tbm = (self.use_tbc, self.use_tbm) if self.finetuning is None and self.aligning() else (False, False)
         anchors = None
         if hp.text:
             groups = [batch["description"]]
@@ -203,6 +209,21 @@ class TGDTModule(
         if tbm:
             out["loss"] = out["loss"] + hp.weight_tbm * out["loss_tbm"]
         return out
+
+    def aligning(self) -> bool:
+        """Whether this training step trains TBC and TBM: False in the fit's last ``dt_only_steps`` steps."""
+        n = self.hparams.get("dt_only_steps", 0)  # checkpoints from before the option have none
+        trainer = self._trainer
+        if not n or not self.training or trainer is None:
+            return True
+        return self.global_step < trainer.max_steps - n
+
+    def on_fit_start(self) -> None:
+        n = self.hparams.get("dt_only_steps", 0)
+        if n and self.finetuning is None and not (0 < n < self.trainer.max_steps):
+            raise ValueError(f"dt_only_steps {n} needs trainer.max_steps above it (the steps before train the alignment "
+                             f"too), got max_steps {self.trainer.max_steps}")
+        self._precompute_texts()
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
         out = self.model_step(batch)
@@ -242,7 +263,7 @@ class TGDTModule(
         self.log("val/text_reliance_first_steps", draws["windows opening at step 0"]["steps 0-2"]["ratio"], **log)
 
     # ---- what a checkpoint keeps ------------------------------------------------------------
-    def on_fit_start(self) -> None:
+    def _precompute_texts(self) -> None:
         datamodule = getattr(self.trainer, "datamodule", None)
         if self.hparams.text and self.text_encoder.frozen and hasattr(datamodule, "descriptions"):
             # once, in batches, not a few per step; kept on disk for the next run
