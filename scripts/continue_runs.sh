@@ -7,7 +7,8 @@
 # schedule and step) from $SRC/<benchmark>/<variant>/seed<seed>'s last.ckpt at step S, to step S + STEPS,
 # with one zero-shot evaluation at the end (`steps_per_epoch` STEPS), in $RUNS/<benchmark>/<variant>/seed<seed>.
 # The same as one fit of S + STEPS steps whose last STEPS steps have EXTRA's options, but for the
-# order of the training segments after step S. A run that finished (done.json) is skipped.
+# order of the training segments after step S; scripts/merge_continued.py gives the run the source's
+# evaluations and logs up to S, so it tables as one run. A run that finished (done.json) is skipped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v tgdt >/dev/null || { echo "tgdt is not on PATH: activate the environment tgdt is installed in" >&2; exit 2; }
@@ -32,6 +33,7 @@ for spec in "$@"; do
       --ckpt_path "$ckpt" --trainer.max_steps $(( step + STEPS )) --data.init_args.steps_per_epoch "$STEPS" \
       --trainer.default_root_dir "$out" --trainer.logger.init_args.save_dir "$out" \
       --trainer.enable_progress_bar false > "$out/fit.log" 2>&1; then
+    python scripts/merge_continued.py "$src" "$out"  # the source's learning curve and logs first
     echo "{\"wall_s\": $(( $(date +%s) - start )), \"extra\": \"${src_extra[*]} ${EXTRA:-}\", \"continued_from\": \"$ckpt\", \"from_step\": $step, \"steps\": $STEPS, \"machine\": \"$(uname -m), $(nproc --all) cores, OMP_NUM_THREADS=${OMP_NUM_THREADS:-unset}\"}" > "$out/done.json"
     echo "done $spec in $(( $(date +%s) - start )) s"
   else
