@@ -34,8 +34,11 @@ for spec in "$@"; do
       --trainer.default_root_dir "$out" --trainer.logger.init_args.save_dir "$out" \
       --trainer.enable_progress_bar false > "$out/fit.log" 2>&1; then
     python scripts/merge_continued.py "$src" "$out"  # the source's learning curve and logs first
-    echo "{\"wall_s\": $(( $(date +%s) - start )), \"extra\": \"${src_extra[*]} ${EXTRA:-}\", \"continued_from\": \"$ckpt\", \"from_step\": $step, \"steps\": $STEPS, \"machine\": \"$(uname -m), $(nproc --all) cores, OMP_NUM_THREADS=${OMP_NUM_THREADS:-unset}\"}" > "$out/done.json"
-    echo "done $spec in $(( $(date +%s) - start )) s"
+    own=$(( $(date +%s) - start ))
+    src_wall=$(python -c 'import json,sys; print(json.load(open(sys.argv[1])).get("wall_s") or 0)' "$src/done.json")
+    # wall_s: the whole run's, the source's and this continuation's (continuation_wall_s)
+    echo "{\"wall_s\": $(( src_wall + own )), \"continuation_wall_s\": $own, \"extra\": \"${src_extra[*]} ${EXTRA:-}\", \"continued_from\": \"$ckpt\", \"from_step\": $step, \"steps\": $STEPS, \"machine\": \"$(uname -m), $(nproc --all) cores, OMP_NUM_THREADS=${OMP_NUM_THREADS:-unset}\"}" > "$out/done.json"
+    echo "done $spec in $own s"
   else
     echo "FAILED $spec (see $out/fit.log)" >&2
   fi
