@@ -85,3 +85,11 @@ def test_fit_with_a_bad_option_value_says_so_in_one_line(capsys, tmp_path):
                  "--trainer.default_root_dir", str(tmp_path), "--trainer.logger.init_args.save_dir", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1] == "tgdt fit: error: unknown quality 'best'; qualities: expert, medium, mixed"
+
+
+def test_model_options_typed_on_the_command_line_are_found_in_every_spelling():
+    from tgdt.lightning_cli import _model_options_typed
+
+    argv = ["fit", "--config", "c.yaml", "--model.lr", "1e-4", "--model.init_args.dt_only_steps=200",
+            "--trainer.max_steps", "5", "--model.class_path", "x", "--data.init_args.batch_size", "4"]
+    assert _model_options_typed(argv) == ["lr", "dt_only_steps"]

@@ -258,3 +258,40 @@ def test_zero_shot_in_bf16_runs_the_model_in_bf16_and_returns_about_the_same(tra
     bf16 = module.zero_shot(episodes=2)
     assert seen and all(x.dtype == torch.bfloat16 for x in seen)
     assert bf16["mean_return"] == pytest.approx(fp32["mean_return"], abs=1.0)
+
+
+@pytest.mark.slow
+def test_a_continued_run_resumes_trains_its_extra_steps_and_tables_as_one_run(tmp_path, tiny_data):
+    """scripts/continue_runs.sh: resume a finished run's last checkpoint for STEPS more steps, one evaluation at
+    the end, the source's curve and logs merged in (scripts/merge_continued.py), the whole run's wall time."""
+    import csv
+    import json
+    import os
+    import subprocess
+    import sys
+
+    source = tmp_path / "src" / "cheetah_dir" / "full" / "seed0"
+    options = ["--data.init_args.quality", "expert", "--data.init_args.data_root", str(tiny_data), *TINY]
+    assert main(["fit", "--config", str(REPO / "conf" / "cheetah_dir.yaml"), "--trainer.default_root_dir", str(source),
+                 "--trainer.logger.init_args.save_dir", str(source), "--trainer.log_every_n_steps", "1", *options]) == 0
+    (source / "done.json").write_text(json.dumps({"wall_s": 100, "extra": " ".join(options)}))  # as acceptance_runs.sh
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "SRC": str(tmp_path / "src"), "RUNS": str(tmp_path / "out"), "STEPS": "2",
+           "EXTRA": "--model.dt_only_steps 1 --trainer.check_val_every_n_epoch 1 --trainer.log_every_n_steps 1",
+           "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    done = subprocess.run(["bash", str(REPO / "scripts" / "continue_runs.sh"), "cheetah_dir:full:0"], capture_output=True,
+                          text=True, timeout=300, env=env)
+    assert done.returncode == 0 and "done cheetah_dir:full:0" in done.stdout, done.stderr[-3000:]
+    out = tmp_path / "out" / "cheetah_dir" / "full" / "seed0"
+    [version] = out.glob("version_*")
+    assert sorted(p.name for p in (version / "zero_shot").glob("*.json")) == ["val_step4.json", "val_step6.json"]
+    state = torch.load(version / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=False)
+    assert state["global_step"] == 6 and state["hyper_parameters"]["dt_only_steps"] == 1
+    record = json.loads((out / "done.json").read_text())
+    assert record["from_step"] == 4 and record["wall_s"] == 100 + record["continuation_wall_s"]
+    rows = list(csv.DictReader(open(version / "metrics.csv")))
+    before = len(list(csv.DictReader(open(next(source.glob("version_*/metrics.csv"))))))
+    steps = [int(r["step"]) for r in rows if r.get("train/loss")]
+    assert steps == sorted(steps) and len(steps) == 6  # the source's 4 training rows, then the continuation's 2
+    assert all(r.get("train/loss_dt") for r in rows[before:] if r.get("train/loss"))
+    subprocess.run([sys.executable, str(REPO / "scripts" / "merge_continued.py"), str(source), str(out)], check=True)
+    assert len(list(csv.DictReader(open(version / "metrics.csv")))) == len(rows)  # merging again changes nothing

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import sys
 import warnings
 from pathlib import Path
 from typing import Sequence
@@ -40,7 +41,18 @@ class TGDTCLI(LightningCLI):
         special = ckpt_path in ("last", "best", "hpc", "registry") or "://" in str(ckpt_path) or str(ckpt_path).startswith("registry:")
         if ckpt_path and not special:  # a missing, damaged or foreign file: one line, before Lightning starts
             check_checkpoint(ckpt_path)
+        # Lightning rebuilds the model from the checkpoint's hyperparameters, over every option given; a model
+        # option typed on this command line (``--model.dt_only_steps 200``) is what the user asked for: it wins
+        sub = self.config.get("subcommand")
+        init = self.config[sub]["model"].get("init_args") if sub and ckpt_path else None
+        typed = {name: init[name] for name in _model_options_typed(self._argv) if init is not None and name in init}
         super()._parse_ckpt_path()
+        for name, value in typed.items():
+            self.config[sub]["model"]["init_args"][name] = value
+
+    def parse_arguments(self, parser, args) -> None:
+        self._argv = list(args) if args is not None else sys.argv[1:]
+        super().parse_arguments(parser, args)
 
     def _set_seed(self) -> None:
         seed_log = logging.getLogger("lightning.fabric.utilities.seed")
@@ -69,6 +81,17 @@ class TGDTCLI(LightningCLI):
             for folder in sorted(set(new), key=lambda p: len(p.parts), reverse=True):
                 _remove_if_unused(folder)
             raise
+
+
+def _model_options_typed(argv: Sequence[str]) -> list[str]:
+    """The model options named on a command line: ``--model.lr 1e-4``, ``--model.init_args.lr=1e-4`` -> ["lr"]."""
+    names = []
+    for token in argv:
+        if token.startswith("--model."):
+            name = token[len("--model."):].split("=", 1)[0].removeprefix("init_args.")
+            if name and "." not in name and name not in ("class_path", "init_args", "dict_kwargs"):
+                names.append(name)
+    return names
 
 
 def _missing_folders(path: Path) -> list[Path]:
