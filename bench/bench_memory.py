@@ -77,10 +77,22 @@ def worker(benchmark: str, steps: int, root: str) -> dict:
     start = time.perf_counter()
     main(["fit", "--config", str(REPO / "conf" / f"{benchmark}.yaml"), "--trainer.max_steps", str(steps),
           "--data.init_args.steps_per_epoch", str(max(1, steps // 2)), "--trainer.default_root_dir", root,
+          # a config's DT-only last phase (Ant-dir: 200 steps) is lighter than the steps before it and may not fit
+          # in a short fit: its share of the steps is kept, at least one step before it
+          "--model.dt_only_steps", str(_dt_only_share(benchmark, steps)),
           "--trainer.logger.init_args.save_dir", root, "--trainer.enable_progress_bar", "false"])
     return {"peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             "peak_by_phase_mb": {k: round(v, 1) for k, v in peaks.items()},
             "evaluation_peaks_mb": [round(v, 1) for v in evaluations], "wall_s": round(time.perf_counter() - start, 1)}
+
+
+def _dt_only_share(benchmark: str, steps: int) -> int:
+    """conf/<benchmark>.yaml's ``model.dt_only_steps`` scaled to a fit of ``steps`` steps (0 when it has none)."""
+    from omegaconf import OmegaConf
+
+    config = OmegaConf.load(REPO / "conf" / f"{benchmark}.yaml")
+    n, total = config.model.get("dt_only_steps", 0), config.trainer.max_steps
+    return min(steps - 1, round(steps * n / total)) if n else 0
 
 
 def main() -> None:
