@@ -37,11 +37,11 @@ def merge(source: Path, out: Path) -> None:
     src_csv, out_csv = latest(source, "version_*/metrics.csv"), version / "metrics.csv"
     if src_csv is None or not out_csv.exists():
         return
-    rows_src, rows_out = _rows(src_csv), _rows(out_csv)
+    (fields_src, rows_src), (fields_out, rows_out) = _read(src_csv), _read(out_csv)
     last = max((int(r["step"]) for r in rows_src if r.get("step")), default=-1)
     if rows_out and int(rows_out[0].get("step") or 0) <= last:  # merged already
         return
-    fields = list(dict.fromkeys([*_fields(src_csv), *_fields(out_csv)]))
+    fields = list(dict.fromkeys([*fields_src, *fields_out]))
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=fields)
     writer.writeheader()
@@ -50,14 +50,11 @@ def merge(source: Path, out: Path) -> None:
         Path(tmp).write_text(text.getvalue())
 
 
-def _rows(path: Path) -> list[dict]:
+def _read(path: Path) -> tuple[list[str], list[dict]]:
+    """A CSV's columns and rows."""
     with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-
-
-def _fields(path: Path) -> list[str]:
-    with open(path, newline="") as f:
-        return next(csv.reader(f))
+        reader = csv.DictReader(f)
+        return list(reader.fieldnames or []), list(reader)
 
 
 if __name__ == "__main__":
