@@ -8,9 +8,9 @@ peak memory), on Cheetah-vel medium data with conf/cheetah_vel.yaml's model and 
   its text-off control, and of Hugging Face ``transformers.DecisionTransformerModel`` of the same
   width, depth and heads on the same batches, after a few warm-up steps;
 - one zero-shot evaluation (5 test tasks x 50 episodes, 200 steps each) through
-  ``TGDTModule.zero_shot``: every episode in one vector env, one batched model call per step, in
-  fp32 and in bf16; and the reference code's way, one episode at a time with the whole window
-  recomputed every step, measured on ``--unbatched-episodes`` episodes and scaled to 250 (said so);
+  ``TGDTModule.zero_shot``: every episode in one vector env, one batched model call per step (in
+  chunks of ``TGDTPolicy.chunk_size`` environments), in fp32 and in bf16; and the reference code's
+  way, one episode at a time with the whole window recomputed every step, measured on ``--unbatched-episodes`` episodes and scaled to 250 (said so);
 - with ``--reference REV`` (repeatable): the same training step and batched evaluation of the code at
   git revision REV, from a temporary worktree, e.g. the implementation an issue was measured on.
 Models are freshly initialised (seed 0): the time of a step or a 200-step episode does not depend on
@@ -122,8 +122,11 @@ def measure_evaluation(threads: int, episodes: int, bf16: bool) -> dict:
     start = time.perf_counter()
     result = module.zero_shot(episodes=episodes)
     seconds = time.perf_counter() - start
+    from tgdt.policy import TGDTPolicy
+
     return {"batched_s": seconds, "tasks": len(result["tasks"]), "episodes_per_task": episodes,
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "chunk_size": getattr(TGDTPolicy, "chunk_size", None)}  # None: a revision that decodes in one call
 
 
 def _warm_up_imports() -> None:
@@ -228,6 +231,7 @@ def main() -> None:
         e = run_worker(None, kind="evaluation", threads=args.eval_threads, episodes=args.episodes, bf16=precision == "bf16")
         evaluation[f"batched_s_{precision}"] = e["batched_s"]
         evaluation[f"peak_rss_mb_{precision}"] = e["peak_rss_mb"]
+        evaluation["chunk_size"] = e["chunk_size"]
     result["zero_shot_evaluation"] = evaluation
     with tempfile.TemporaryDirectory() as root:
         references = {}

@@ -73,3 +73,18 @@ def test_episode_actions_equal_the_recorded_ones():
     for t in range(len(observations)):
         action = policy.act(observations[t].numpy(), None if t == 0 else rewards[t - 1].numpy())
         np.testing.assert_allclose(action, recorded[t], atol=1e-5, err_msg=f"step {t}")
+
+
+def test_episode_actions_decoded_in_chunks_equal_the_recorded_ones():
+    from tgdt.model.tgdt import TGDT
+    from tgdt.policy import TGDTPolicy
+
+    model = TGDT(ref.config())
+    ref.fill_weights(model)
+    observations, rewards, texts = ref.episode_inputs()
+    policy = TGDTPolicy(ref.FakeModule(model), texts, [4.0, 6.0, 8.0, 5.0, 7.0, 9.0])
+    policy.chunk_size = 4  # the 6 environments as a chunk of 4 and one of 2
+    recorded = np.asarray(RECORDED["episode_actions"])
+    for t in range(len(observations)):
+        action = policy.act(observations[t].numpy(), None if t == 0 else rewards[t - 1].numpy())
+        np.testing.assert_allclose(action, recorded[t], atol=1e-5, err_msg=f"step {t}")

@@ -87,6 +87,11 @@ def _checked_target_returns(target_returns, n: int) -> list[float | None]:
 class TGDTPolicy:
     """Acts in ``len(texts)`` environments at once; a single string acts in one (no batch axis)."""
 
+    # environments decoded per forward pass: a batch of 250 contexts (an evaluation of 5 tasks x 50
+    # episodes) runs faster on a CPU as 4 passes of at most 64, whose attention maps stay in cache
+    # (bench/bench_tgdt.py); the actions are the same, row by row
+    chunk_size: int = 64
+
     def __init__(self, module, texts: str | Sequence[str], target_returns: float | Sequence[float | None] | None = None):
         """
         Args:
@@ -148,10 +153,18 @@ class TGDTPolicy:
         With the module's ``guidance`` w > 0 (classifier-free guidance, for a model trained with
         ``text_dropout``): ``a_text + w (a_text - a_none)``, clipped to the tanh head's [-1, 1].
         """
+        n, size = len(batch["states"]), self.chunk_size
+        if n <= size:
+            return self._predict_rows(batch, self.text)
+        chunks = [slice(i, i + size) for i in range(0, n, size)]
+        return torch.cat([self._predict_rows({k: v[rows] for k, v in batch.items()},
+                                             None if self.text is None else self.text.rows(rows)) for rows in chunks])
+
+    def _predict_rows(self, batch: dict, text) -> torch.Tensor:
         decode = self.module.model.decode
-        actions = decode(batch, self.text, last_only=True)[:, -1]
+        actions = decode(batch, text, last_only=True)[:, -1]
         w = float(getattr(self.module.hparams, "guidance", 0.0))
-        if w and self.text is not None:
+        if w and text is not None:
             unconditional = decode(batch, None, last_only=True)[:, -1]
             actions = (actions + w * (actions - unconditional)).clamp(-1.0, 1.0)
         return actions

@@ -132,6 +132,15 @@ class TextMemory:
         return TextMemory(kv, self.mask[self.index], torch.arange(len(self.index), device=self.index.device), gathered=True,
                           summary=self.sample_summary())
 
+    def rows(self, rows: slice) -> TextMemory:
+        """The samples ``rows`` of a per-sample memory (:meth:`per_sample`), for decoding a batch in chunks."""
+        if not self.gathered:
+            raise ValueError("rows() slices a per-sample memory: call per_sample() first")
+        kv = [(k[rows], v[rows]) for k, v in self.kv]
+        index = torch.arange(len(self.mask[rows]), device=self.index.device)
+        return TextMemory(kv, self.mask[rows], index, gathered=True,
+                          summary=None if self.summary is None else self.summary[rows])
+
 
 def _last_layer_keeps(i: int, layers: int, positions: slice | None) -> slice | None:
     return positions if i == layers - 1 else None
