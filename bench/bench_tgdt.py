@@ -10,7 +10,8 @@ peak memory), on Cheetah-vel medium data with conf/cheetah_vel.yaml's model and 
 - one zero-shot evaluation (5 test tasks x 50 episodes, 200 steps each) through
   ``TGDTModule.zero_shot``: every episode in one vector env, one batched model call per step (in
   chunks of ``TGDTPolicy.chunk_size`` environments), in fp32 and in bf16; and the reference code's
-  way, one episode at a time with the whole window recomputed every step, measured on ``--unbatched-episodes`` episodes and scaled to 250 (said so);
+  way, one episode at a time with the whole window recomputed every step, measured on
+  ``--unbatched-episodes`` episodes and scaled to 250 (said so);
 - with ``--reference REV`` (repeatable): the same training step and batched evaluation of the code at
   git revision REV, from a temporary worktree, e.g. the implementation an issue was measured on.
 Models are freshly initialised (seed 0): the time of a step or a 200-step episode does not depend on
