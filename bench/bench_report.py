@@ -84,8 +84,24 @@ def other_machine(name: str, b: dict) -> str:
         f"{t['tgdt_full_bf16']:.2f} under bf16 autocast ({_relative(t['tgdt_full_fp32'] / t['tgdt_full_bf16'])}), the text-off "
         f"control at {t['tgdt_text_off_fp32']:.2f} and Hugging Face's DT at {t['hf_decision_transformer_fp32']:.2f}; the "
         f"evaluation takes {e['batched_s_fp32']:.1f} s in fp32 and {e['batched_s_bf16']:.1f} s in bf16 "
-        f"({_relative(e['batched_s_bf16'] / e['batched_s_fp32'])})."
+        f"({_relative(e['batched_s_bf16'] / e['batched_s_fp32'])})"
+        + (f", decoding {e['chunk_size']} environments per call" if e.get("chunk_size") else "")
+        + "." + _against_references(b)
     )
+
+
+def _against_references(b: dict) -> str:
+    """The run's reference revisions and the one-at-a-time loop, in a sentence (empty when it measured none)."""
+    t, e = b["training_steps_per_s"], b["zero_shot_evaluation"]
+    parts = [f"{rev} trains at {ref['training_steps_per_s']['tgdt_full_fp32']:.2f} steps/s "
+             f"({t['tgdt_full_fp32'] / ref['training_steps_per_s']['tgdt_full_fp32']:.2f}x in fp32 now) and evaluates in "
+             f"{ref['zero_shot_batched_s_fp32']:.1f} s ({ref['zero_shot_batched_s_fp32'] / e['batched_s_fp32']:.2f}x)"
+             for rev, ref in (b.get("reference") or {}).items()]
+    if "unbatched_full_recompute" in e:
+        u = e["unbatched_full_recompute"]
+        parts.append(f"one episode at a time with the window recomputed each step ({u['revision']}) would take "
+                     f"{u['estimate_s']:.0f} s ({u['note']})")
+    return (" In the same run, " + "; ".join(parts) + ".") if parts else ""
 
 
 def training_precision(benchmark: str, b: dict) -> str:
