@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def section(speed: dict, bf16: dict[str, dict], memory: dict[str, dict], bf16_training: dict[str, dict] | None = None,
-            other_machines: dict[str, dict] | None = None) -> str:
+            other_machines: dict[str, dict] | None = None, decode: dict[str, dict] | None = None) -> str:
     t, e, x = speed["training_steps_per_s"], speed["zero_shot_evaluation"], speed.get("speedup", {})
     machine = speed["machine"]
     lines = [
@@ -62,6 +62,8 @@ def section(speed: dict, bf16: dict[str, dict], memory: dict[str, dict], bf16_tr
         lines += ["", training_precision(benchmark, b)]
     for name, other in (other_machines or {}).items():
         lines += ["", other_machine(name, other)]
+    for name, d in (decode or {}).items():
+        lines += ["", decode_floor(name, d)]
     if memory:
         lines += ["", memory_table(memory)]
     return "\n".join(lines)
@@ -102,6 +104,28 @@ def _against_references(b: dict) -> str:
         parts.append(f"one episode at a time with the window recomputed each step ({u['revision']}) would take "
                      f"{u['estimate_s']:.0f} s ({u['note']})")
     return (" In the same run, " + "; ".join(parts) + ".") if parts else ""
+
+
+def decode_floor(name: str, d: dict) -> str:
+    """bench/bench_decode.py's JSON in one paragraph: the chunked decode call and the evaluation's FLOP floor."""
+    cpu = d["machine"].get("cpu", {})
+    ms, speedup = d["decode_call_ms_full_window"], d["speedup_of_chunk_vs_one_call"]
+    one = str(max(int(c) for c in ms))
+    chunks = ", ".join(f"{c}: {ms[c]:.0f} ms ({speedup[c]:.2f}x)" for c in sorted(ms, key=int, reverse=True) if c != one)
+    rates = d["matmul_gflops_per_s"]
+    ffn = next(k for k in rates if k.startswith("ffn_"))
+    return (
+        f"Where the evaluation's time goes (`bench/results/{name}`, `python bench/bench_decode.py`; "
+        f"{cpu.get('model', 'this CPU')}, {d['threads']} threads, load average "
+        f"{d['machine']['load_average_1min_at_start']:.2f} at the start): one decode call of {d['contexts']} full "
+        f"{d['context_length']}-step windows takes {ms[one]:.0f} ms in one call, and by chunk size {chunks}; the actions "
+        f"are the same. A {d['episode_length']}-step evaluation's decode calls do {d['gflop_per_evaluation']:.0f} GFLOP "
+        f"(matrix multiplies and attention, counted by `torch.utils.flop_counter`). This CPU multiplies dense "
+        f"matrices at {rates['square_2048']:.0f} GFLOP/s (2048 x 2048) and at {rates[ffn]:.0f} GFLOP/s in the "
+        f"decoder's feed-forward shape, so the model alone cannot take less than "
+        f"{d['model_seconds_floor_at_square_rate']:.1f} s in fp32 here, before layer norms, GELU, Python and the "
+        f"environments."
+    )
 
 
 def training_precision(benchmark: str, b: dict) -> str:
@@ -157,7 +181,8 @@ def main() -> None:
     training = {p.stem.removeprefix("bf16_training_"): json.loads(p.read_text())
                 for p in sorted(results.glob("bf16_training_*.json"))}
     others = {p.name: json.loads(p.read_text()) for p in sorted(results.glob("cheetah_vel_cpu_*.json"))}
-    text = section(speed, bf16, memory, training, others)
+    decode = {p.name: json.loads(p.read_text()) for p in sorted(results.glob("decode_*.json"))}
+    text = section(speed, bf16, memory, training, others, decode)
     if not args.readme:
         print(text)
         return

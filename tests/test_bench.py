@@ -84,3 +84,13 @@ def test_cpu_reads_the_model_and_the_flags_that_decide_bf16(tmp_path):
     assert cpu(amd)["vector_flags"] == ["avx2"] and bf16_in_hardware(cpu(amd)) is False
     unknown = cpu(tmp_path / "missing")  # not Linux
     assert unknown["vector_flags"] is None and bf16_in_hardware(unknown) is None and unknown["model"]
+
+
+def test_bench_decode_refuses_bad_options_in_one_line(monkeypatch):
+    monkeypatch.syspath_prepend(str(REPO / "bench"))
+    import bench_decode
+
+    for bad in (["--threads", "0"], ["--repeats", "2"], ["--chunks", "64", "0"]):
+        monkeypatch.setattr(sys, "argv", ["bench_decode.py", "--out", "unused.json", *bad])
+        with pytest.raises(SystemExit, match=r"--threads must be >= 1, --repeats >= 3 and every --chunks >= 1, got"):
+            bench_decode.main()
