@@ -380,6 +380,19 @@ def test_act_refuses_a_wrong_size_or_non_finite_input(observation, reward, messa
     assert policy.t == 1  # a refused step changes nothing
 
 
+@pytest.mark.parametrize("size", [0, -3, 2.5, True, None])
+def test_act_refuses_a_chunk_size_that_is_no_positive_integer(size, module):
+    policy = TGDTPolicy(module, ["Run forward.", "Run backward."], 100.0)
+    policy.act(np.zeros((2, 17)))
+    policy.chunk_size = size
+    with pytest.raises(ValueError) as err:
+        policy.act(np.zeros((2, 17)), [1.0, 1.0])
+    assert str(err.value) == f"chunk_size must be a positive number of environments, got {size!r}"
+    assert policy.t == 1  # a refused step changes nothing
+    policy.chunk_size = 1  # each environment on its own: the step goes on
+    assert policy.act(np.zeros((2, 17)), [1.0, 1.0]).shape == (2, 6)
+
+
 @pytest.mark.parametrize(
     "observations, rewards, message",
     [

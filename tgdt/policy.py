@@ -89,7 +89,7 @@ class TGDTPolicy:
 
     # environments decoded per forward pass: a batch of 250 contexts (an evaluation of 5 tasks x 50
     # episodes) runs faster on a CPU as 4 passes of at most 64, whose attention maps stay in cache
-    # (bench/bench_tgdt.py); the actions are the same, row by row
+    # (bench/bench_decode.py); the actions are the same, row by row
     chunk_size: int = 64
 
     def __init__(self, module, texts: str | Sequence[str], target_returns: float | Sequence[float | None] | None = None):
@@ -183,7 +183,9 @@ class TGDTPolicy:
         }
 
     def _check_step(self, observation, reward) -> None:
-        n = len(self.texts)
+        n, size = len(self.texts), self.chunk_size
+        if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+            raise ValueError(f"chunk_size must be a positive number of environments, got {size!r}")
         what = "observation" if self.single else "observations"
         try:
             obs = np.asarray(observation, dtype=np.float32)
