@@ -56,6 +56,7 @@ def main() -> None:
     from tgdt.tasks import TaskStats, load_suite
     from tgdt.utils.machine import cpu
 
+    default_chunk = TGDTPolicy.chunk_size
     module, _ = bench_tgdt._setup(args.threads)
     module.eval()
     suite = load_suite("cheetah_vel")
@@ -107,6 +108,7 @@ def main() -> None:
         "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(), "torch": torch.__version__, "cpu": cpu(),
                     "load_average_1min_at_start": os.getloadavg()[0]},
         "threads": args.threads, "contexts": n, "context_length": k, "episode_length": horizon,
+        "default_chunk_size": default_chunk,  # what a rollout uses unless told otherwise
         "decode_call_ms_full_window": median_ms,
         "decode_call_min_ms_full_window": {str(c): 1000 * min(v[2:]) for c, v in times.items()},
         "speedup_of_chunk_vs_one_call": {str(c): median_ms[str(max(args.chunks))] / median_ms[str(c)] for c in args.chunks},

@@ -119,7 +119,11 @@ def decode_floor(name: str, d: dict) -> str:
         f"{cpu.get('model', 'this CPU')}, {d['threads']} threads, load average "
         f"{d['machine']['load_average_1min_at_start']:.2f} at the start): one decode call of {d['contexts']} full "
         f"{d['context_length']}-step windows takes {ms[one]:.0f} ms in one call, and by chunk size {chunks}; the actions "
-        f"are the same. A {d['episode_length']}-step evaluation's decode calls do {d['gflop_per_evaluation']:.0f} GFLOP "
+        f"are the same."
+        + (f" At the default chunk size ({d['default_chunk_size']}) an evaluation's {d['episode_length']} calls take up to "
+           f"{d['episode_length'] * ms[str(d['default_chunk_size'])] / 1000:.0f} s (the window is shorter in its first "
+           f"{d['context_length'] - 1} steps)." if str(d.get("default_chunk_size")) in ms else "")
+        + f" A {d['episode_length']}-step evaluation's decode calls do {d['gflop_per_evaluation']:.0f} GFLOP "
         f"(matrix multiplies and attention, counted by `torch.utils.flop_counter`). This CPU multiplies dense "
         f"matrices at {rates['square_2048']:.0f} GFLOP/s (2048 x 2048) and at {rates[ffn]:.0f} GFLOP/s in the "
         f"decoder's feed-forward shape, so the model alone cannot take less than "

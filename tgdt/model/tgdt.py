@@ -136,9 +136,8 @@ class TextMemory:
         """The samples ``rows`` of a per-sample memory (:meth:`per_sample`), for decoding a batch in chunks."""
         if not self.gathered:
             raise ValueError("rows() slices a per-sample memory: call per_sample() first")
-        kv = [(k[rows], v[rows]) for k, v in self.kv]
-        index = torch.arange(len(self.mask[rows]), device=self.index.device)
-        return TextMemory(kv, self.mask[rows], index, gathered=True,
+        kv, mask = [(k[rows], v[rows]) for k, v in self.kv], self.mask[rows]
+        return TextMemory(kv, mask, torch.arange(len(mask), device=self.index.device), gathered=True,
                           summary=None if self.summary is None else self.summary[rows])
 
 
