@@ -9,7 +9,7 @@ data:
     context_length: 20       # K, as the paper
     batch_size: 16           # segments per batch
     segments_per_trajectory: 2
-    steps_per_epoch: 425       # a zero-shot evaluation every 425 steps, so that the last is at max_steps
+    steps_per_epoch: 525       # a zero-shot evaluation every 525 steps, so that the last is at max_steps
 model:
   width: 128
   layers: 3
@@ -21,13 +21,13 @@ model:
   tbm: true
   text: true
   text_angles: true          # not in the paper: "105 degrees" also reads as cos/sin of 105 deg; chosen on val_tasks (conf/README.md)
-  dt_only_steps: 200         # not in the paper: the last 200 steps train the DT loss alone; chosen on val_tasks (conf/README.md)
+  dt_only_steps: 600         # not in the paper: the last 600 steps train the DT loss alone; chosen on val_tasks (conf/README.md)
   lr: 5.0e-4                # paper 1e-4; chosen on Ant-dir's val_tasks split (conf/README.md)
   weight_decay: 1.0e-4
   warmup_steps: 100          # paper 10k over 5000 iterations; see conf/README.md
   eval_episodes: 50
 trainer:
-  max_steps: 1700           # 1500, the best of the val_tasks learning curve (scripts/tuning_ant_dir.sh: 45, 92, 117, 81, 46 at 500-2500), + dt_only_steps
+  max_steps: 2100           # 1500, the best of the val_tasks learning curve (scripts/tuning_ant_dir.sh: 45, 92, 117, 81, 46 at 500-2500), + dt_only_steps
   check_val_every_n_epoch: 1 # zero-shot evaluation every epoch (the learning curve); the last one is the result
   num_sanity_val_steps: 0
   precision: 32-true

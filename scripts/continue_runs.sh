@@ -21,15 +21,17 @@ for spec in "$@"; do
   [ -f "$src/done.json" ] || { echo "FAILED $spec: $src has not finished" >&2; continue; }
   ckpt=$(ls "$src"/version_*/checkpoints/last.ckpt | tail -n1)
   read -r -a src_extra <<<"$(python -c 'import json,sys; print(json.load(open(sys.argv[1])).get("extra", ""))' "$src/done.json")"
+  config=conf/$benchmark.yaml
   case $variant in
     full) extra=() ;;
     text_off) extra=(--model.text false) ;;
-    *) echo "unknown variant $variant (full, text_off)" >&2; exit 2 ;;
+    prompt_dt|language_bc|oracle_dt) extra=(); config=conf/baselines/$variant/$benchmark.yaml ;;
+    *) echo "unknown variant $variant (full, text_off, prompt_dt, language_bc, oracle_dt)" >&2; exit 2 ;;
   esac
   step=$(python -c 'import sys, torch; print(torch.load(sys.argv[1], map_location="cpu", weights_only=False)["global_step"])' "$ckpt")
   rm -rf "$out"; mkdir -p "$out"
   start=$(date +%s)
-  if tgdt fit --config "conf/$benchmark.yaml" --seed_everything "$seed" "${extra[@]}" "${src_extra[@]}" "${extra_all[@]}" \
+  if tgdt fit --config "$config" --seed_everything "$seed" "${extra[@]}" "${src_extra[@]}" "${extra_all[@]}" \
       --ckpt_path "$ckpt" --trainer.max_steps $(( step + STEPS )) --data.init_args.steps_per_epoch "$STEPS" \
       --trainer.default_root_dir "$out" --trainer.logger.init_args.save_dir "$out" \
       --trainer.enable_progress_bar false > "$out/fit.log" 2>&1; then

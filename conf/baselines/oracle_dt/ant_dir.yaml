@@ -8,7 +8,7 @@ data:
     context_length: 20
     batch_size: 16
     segments_per_trajectory: 2
-    steps_per_epoch: 425
+    steps_per_epoch: 525
 model:
   class_path: tgdt.baselines.oracle.OracleDTModule
   init_args:
@@ -23,7 +23,7 @@ model:
     eval_episodes: 50
     benchmark: ant_dir
 trainer:
-  max_steps: 1700
+  max_steps: 2100
   check_val_every_n_epoch: 1
   num_sanity_val_steps: 0
   precision: 32-true
