@@ -8,7 +8,7 @@ scale of the data it trained on). Table 1 gives Prompt-DT TG-DT's target instead
 ``zero_shot_target``, inferred from training tasks); this script gives the other reading, for the
 same last checkpoints of ``runs/acceptance/<benchmark>/prompt_dt/seed<N>`` and the same 50 episodes
 per test task. One JSON per run beside its checkpoint (``zero_shot/own_target_<value>.json``), so the
-script resumes; then the table.
+script resumes; then the table (``--benchmarks``: only those are measured again, the others' rows stay).
 """
 
 from __future__ import annotations
@@ -40,7 +40,16 @@ def main() -> None:
     table = json.loads((ROOT / "results" / "tgdt_zero_shot.json").read_text())["benchmarks"]
     report = {"machine": f"{platform.machine()}, {torch.get_num_threads()} torch threads, CPU", "benchmarks": {}}
     lines = ["| benchmark | own target | return per seed | mean ± std | with TG-DT's target (Table 1) |", "|---|---|---|---|---|"]
-    for benchmark in args.benchmarks:
+    report_path = Path(args.out)
+    previous = json.loads(report_path.read_text())["benchmarks"] if report_path.exists() else {}
+    for benchmark in OWN_TARGETS:
+        if benchmark not in args.benchmarks:  # not asked for: its previous entry stays
+            if benchmark in previous:
+                report["benchmarks"][benchmark] = kept = previous[benchmark]
+                t1 = f"{kept['table1_mean']:.1f} ± {kept['table1_std']:.1f}" if kept.get("table1_mean") is not None else ""
+                lines.append(f"| {benchmark} | {kept['target']:g} | {', '.join(f'{v:.1f}' for v in kept['seeds'].values())} "
+                             f"| {kept['mean']:.1f} ± {kept['std']:.1f} | {t1} |")
+            continue
         target = OWN_TARGETS[benchmark]
         seeds = {}
         for run in sorted((Path(args.runs) / benchmark / "prompt_dt").glob("seed*")):
@@ -64,10 +73,9 @@ def main() -> None:
         t1 = f"{table1['mean']:.1f} ± {table1['std']:.1f}" if table1 else ""
         lines.append(f"| {benchmark} | {target:g} | {', '.join(f'{v:.1f}' for v in seeds.values())} "
                      f"| {values.mean():.1f} ± {values.std():.1f} | {t1} |")
-    out = Path(args.out)
-    with atomic_path(out) as tmp:
+    with atomic_path(report_path) as tmp:
         tmp.write_text(json.dumps(report, indent=2) + "\n")
-    with atomic_path(out.with_suffix(".md")) as tmp:
+    with atomic_path(report_path.with_suffix(".md")) as tmp:
         tmp.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

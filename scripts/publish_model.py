@@ -50,8 +50,20 @@ def main() -> None:
 
 
 def _extra(run: Path) -> str:
-    """The options the run added to its config (``EXTRA`` of scripts/acceptance_runs.sh, kept in done.json)."""
-    return json.loads((run / "done.json").read_text()).get("extra", "") if (run / "done.json").exists() else ""
+    """The options the run added to its config (``EXTRA`` of scripts/acceptance_runs.sh, kept in done.json).
+
+    A continued run (scripts/continue_runs.sh) records its source's options and then its own, so an
+    option can come twice ("--model.dt_only_steps 200 ... --model.dt_only_steps 600"); the command line
+    keeps the last value of each, as the CLI does, in the order of the options' first appearance.
+    """
+    extra = json.loads((run / "done.json").read_text()).get("extra", "") if (run / "done.json").exists() else ""
+    options: dict[str, str | None] = {}
+    tokens = extra.split()
+    for i, token in enumerate(tokens):
+        if token.startswith("--"):
+            value = tokens[i + 1] if i + 1 < len(tokens) and not tokens[i + 1].startswith("--") else None
+            options[token] = value
+    return " ".join(k if v is None else f"{k} {v}" for k, v in options.items())
 
 
 def publish(runs: Path, seed: int, zoo: Path) -> None:

@@ -26,17 +26,20 @@ def test_baseline_configs_are_in_sync_with_the_benchmark_configs():
         assert path.read_text() == text, f"{path} is stale: run python scripts/baseline_configs.py"
 
 
+def _tiny(data: Path) -> list[str]:
+    return ["--data.init_args.quality", "expert", "--data.init_args.data_root", str(data),
+            "--data.init_args.collect_missing", "false", "--data.init_args.batch_size", "4",
+            "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
+            "--model.init_args.width", "16", "--model.init_args.layers", "1", "--model.init_args.warmup_steps", "2",
+            "--model.init_args.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "2",
+            "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false"]
+
+
 def _fit(name: str, data: Path, out: Path) -> Path:
     from tgdt.cli import main
 
-    code = main(["fit", "--config", str(REPO / "conf" / "baselines" / name / "cheetah_vel.yaml"),
-                 "--data.init_args.quality", "expert", "--data.init_args.data_root", str(data),
-                 "--data.init_args.collect_missing", "false", "--data.init_args.batch_size", "4",
-                 "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
-                 "--model.init_args.width", "16", "--model.init_args.layers", "1", "--model.init_args.warmup_steps", "2",
-                 "--model.init_args.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "2",
-                 "--trainer.default_root_dir", str(out), "--trainer.logger.init_args.save_dir", str(out),
-                 "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false"])
+    code = main(["fit", "--config", str(REPO / "conf" / "baselines" / name / "cheetah_vel.yaml"), *_tiny(data),
+                 "--trainer.default_root_dir", str(out), "--trainer.logger.init_args.save_dir", str(out)])
     assert code == 0
     [ckpt] = out.glob("**/checkpoints/last.ckpt")
     return ckpt
@@ -312,3 +315,26 @@ def test_loss_gradients_measure_each_loss_on_the_shared_layers(tiny_vel_ckpt, ti
     assert all(norms[loss][group] > 0 for loss in norms for group in norms[loss] if group != cross)
     assert run["ratio_to_dt"][cross]["loss_tbm"] == pytest.approx(norms["loss_tbm"][cross] / norms["loss_dt"][cross])
     assert not out.with_suffix(".tmp").exists()
+
+
+@pytest.mark.slow
+def test_a_baseline_run_is_continued_with_its_own_config(tiny_vel, tmp_path):
+    """scripts/continue_runs.sh continues a baseline run too (its table rows then match a longer TG-DT budget):
+    the variant is accepted, the run resumes for STEPS more steps and stays its own class."""
+    import os
+    import subprocess
+    import sys
+
+    from tgdt.model.zero_shot import ZeroShotModule
+
+    source = tmp_path / "src" / "cheetah_vel" / "oracle_dt" / "seed0"
+    _fit("oracle_dt", tiny_vel, source)
+    (source / "done.json").write_text(json.dumps({"wall_s": 10, "extra": " ".join(_tiny(tiny_vel))}))
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "SRC": str(tmp_path / "src"), "RUNS": str(tmp_path / "out"), "STEPS": "2",
+           "TGDT_DATA": str(tiny_vel), "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    done = subprocess.run(["bash", str(REPO / "scripts" / "continue_runs.sh"), "cheetah_vel:oracle_dt:0"],
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert done.returncode == 0 and "done cheetah_vel:oracle_dt:0" in done.stdout, done.stderr[-3000:]
+    [ckpt] = (tmp_path / "out" / "cheetah_vel" / "oracle_dt" / "seed0").glob("version_*/checkpoints/last.ckpt")
+    assert torch.load(ckpt, map_location="cpu", weights_only=False)["global_step"] == 6
+    assert type(ZeroShotModule.from_checkpoint(ckpt)).__name__ == "OracleDTModule"

@@ -19,6 +19,7 @@ TINY = [
     "--model.width", "16", "--model.layers", "1", "--model.tbm_anchors", "2", "--model.warmup_steps", "2",
     "--model.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "2",
     "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false",
+    "--model.dt_only_steps", "0",  # the config's 600-step DT-only phase needs more than 4 steps
 ]
 
 

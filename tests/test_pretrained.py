@@ -159,3 +159,18 @@ def test_a_published_model_lands_within_its_cards_figures(name):
     # them vary by the episode std / sqrt(10); 4 of those is the noise allowed
     noise = 4 * card["published_seed_episode_std"] / 10**0.5 + 1e-3
     assert abs(result["mean_return"] - card["published_seed"]) <= noise
+
+
+def test_a_cards_command_keeps_the_last_value_of_an_option_given_twice(tmp_path):
+    """A continued run records its source's options and then its own; the card's command is what the CLI would do."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    from publish_model import _extra
+
+    (tmp_path / "done.json").write_text(json.dumps(
+        {"extra": " --model.text_angles true --model.dt_only_steps 200 --data.init_args.quality expert --model.dt_only_steps 600"}))
+    assert _extra(tmp_path) == "--model.text_angles true --model.dt_only_steps 600 --data.init_args.quality expert"
+    (tmp_path / "done.json").write_text(json.dumps({"extra": "--model.tbc false --data.init_args.val_tasks [3,14]"}))
+    assert _extra(tmp_path) == "--model.tbc false --data.init_args.val_tasks [3,14]"
