@@ -2,10 +2,11 @@
 # Train finished runs of scripts/acceptance_runs.sh for STEPS more steps, from their last checkpoint.
 #   SRC=runs/tuning/default_epyc RUNS=runs/tuning/dt_only200 STEPS=200 EXTRA="--model.dt_only_steps 200" \
 #     scripts/continue_runs.sh cheetah_vel:full:0 cheetah_vel:full:1
-# Each run is `tgdt fit --config conf/<benchmark>.yaml` with the source run's seed and options (its
-# done.json's extra, e.g. a val_tasks split) and EXTRA, resumed (`--ckpt_path`: weights, optimiser,
-# schedule and step) from $SRC/<benchmark>/<variant>/seed<seed>'s last.ckpt at step S, to step S + STEPS,
-# with one zero-shot evaluation at the end (`steps_per_epoch` STEPS), in $RUNS/<benchmark>/<variant>/seed<seed>.
+# Each run is `tgdt fit --config conf/<benchmark>.yaml` (a baseline variant: conf/baselines/<variant>/<benchmark>.yaml)
+# with the source run's seed and options (its done.json's extra, e.g. a val_tasks split) and EXTRA, resumed
+# (`--ckpt_path`: weights, optimiser, schedule and step) from $SRC/<benchmark>/<variant>/seed<seed>'s last.ckpt
+# at step S, to step S + STEPS, with one zero-shot evaluation at the end (`steps_per_epoch` STEPS, set after
+# EXTRA, so EXTRA cannot add evaluations in between), in $RUNS/<benchmark>/<variant>/seed<seed>.
 # The same as one fit of S + STEPS steps whose last STEPS steps have EXTRA's options, but for the
 # order of the training segments after step S; scripts/merge_continued.py gives the run the source's
 # evaluations and logs up to S, so it tables as one run. A run that finished (done.json) is skipped.

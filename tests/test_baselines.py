@@ -318,7 +318,7 @@ def test_loss_gradients_measure_each_loss_on_the_shared_layers(tiny_vel_ckpt, ti
 
 
 @pytest.mark.slow
-def test_a_baseline_run_is_continued_with_its_own_config(tiny_vel, tmp_path):
+def test_a_baseline_run_is_continued_for_more_steps(tiny_vel, tmp_path):
     """scripts/continue_runs.sh continues a baseline run too (its table rows then match a longer TG-DT budget):
     the variant is accepted, the run resumes for STEPS more steps and stays its own class."""
     import os
