@@ -45,10 +45,8 @@ def main() -> None:
     for benchmark in OWN_TARGETS:
         if benchmark not in args.benchmarks:  # not asked for: its previous entry stays
             if benchmark in previous:
-                report["benchmarks"][benchmark] = kept = previous[benchmark]
-                t1 = f"{kept['table1_mean']:.1f} ± {kept['table1_std']:.1f}" if kept.get("table1_mean") is not None else ""
-                lines.append(f"| {benchmark} | {kept['target']:g} | {', '.join(f'{v:.1f}' for v in kept['seeds'].values())} "
-                             f"| {kept['mean']:.1f} ± {kept['std']:.1f} | {t1} |")
+                report["benchmarks"][benchmark] = previous[benchmark]
+                lines.append(_row(benchmark, previous[benchmark]))
             continue
         target = OWN_TARGETS[benchmark]
         seeds = {}
@@ -70,14 +68,19 @@ def main() -> None:
         report["benchmarks"][benchmark] = {"target": target, "seeds": seeds, "mean": float(values.mean()),
                                            "std": float(values.std()), "table1_mean": table1.get("mean"),
                                            "table1_std": table1.get("std")}
-        t1 = f"{table1['mean']:.1f} ± {table1['std']:.1f}" if table1 else ""
-        lines.append(f"| {benchmark} | {target:g} | {', '.join(f'{v:.1f}' for v in seeds.values())} "
-                     f"| {values.mean():.1f} ± {values.std():.1f} | {t1} |")
+        lines.append(_row(benchmark, report["benchmarks"][benchmark]))
     with atomic_path(report_path) as tmp:
         tmp.write_text(json.dumps(report, indent=2) + "\n")
     with atomic_path(report_path.with_suffix(".md")) as tmp:
         tmp.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+
+
+def _row(benchmark: str, entry: dict) -> str:
+    """The table's line of one benchmark's entry."""
+    t1 = f"{entry['table1_mean']:.1f} ± {entry['table1_std']:.1f}" if entry.get("table1_mean") is not None else ""
+    return (f"| {benchmark} | {entry['target']:g} | {', '.join(f'{v:.1f}' for v in entry['seeds'].values())} "
+            f"| {entry['mean']:.1f} ± {entry['std']:.1f} | {t1} |")
 
 
 if __name__ == "__main__":
