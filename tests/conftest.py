@@ -89,6 +89,7 @@ def tiny_vel_ckpt(tmp_path_factory, tiny_vel):
                  "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
                  "--model.width", "16", "--model.layers", "1", "--model.tbm_anchors", "2", "--model.warmup_steps", "2",
                  "--model.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "100",
+                 "--model.dt_only_steps", "0",  # the config's 600-step DT-only phase needs more than 4 steps
                  "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false"])
     assert code == 0
     [ckpt] = out.glob("**/checkpoints/last.ckpt")

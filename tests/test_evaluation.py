@@ -269,6 +269,7 @@ def _tiny_vel_fit(data_root, run, text_dropout: float) -> list[str]:
             "--data.init_args.context_length", "5", "--model.width", "16", "--model.layers", "1",
             "--model.tbm_anchors", "2", "--model.warmup_steps", "2", "--model.eval_episodes", "1",
             "--model.eval_tasks", "[7]", "--model.text_dropout", str(text_dropout), "--trainer.max_steps", "4",
+            "--model.dt_only_steps", "0",  # the config's 600-step DT-only phase needs more than 4 steps
             "--trainer.check_val_every_n_epoch", "100", "--trainer.enable_progress_bar", "false",
             "--trainer.enable_model_summary", "false"]
 

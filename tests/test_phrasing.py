@@ -104,6 +104,7 @@ def test_free_form_eval_scores_a_val_split_checkpoint_on_grammar_sentences_only(
                  "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
                  "--model.width", "16", "--model.layers", "1", "--model.tbm_anchors", "2", "--model.warmup_steps", "2",
                  "--model.eval_episodes", "2", "--trainer.max_steps", "2", "--trainer.check_val_every_n_epoch", "100",
+                 "--model.dt_only_steps", "0",  # the config's 600-step DT-only phase needs more than 2 steps
                  "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false"]) == 0
     (seed / "done.json").write_text("{}")
     sys.path.insert(0, str(repo / "scripts"))
