@@ -9,7 +9,7 @@ data:
     context_length: 20       # K, as the paper
     batch_size: 16           # segments per batch
     segments_per_trajectory: 2
-    steps_per_epoch: 500
+    steps_per_epoch: 400       # a zero-shot evaluation every 400 steps, so that the last is at max_steps
 model:
   width: 128
   layers: 3
@@ -23,12 +23,13 @@ model:
   lr: 5.0e-4                # paper 1e-4; chosen on Ant-dir's val_tasks split (conf/README.md)
   weight_decay: 1.0e-4
   warmup_steps: 100          # paper 10k over 5000 iterations; see conf/README.md
+  dt_only_steps: 600         # not in the paper: the last 600 steps train the DT loss alone; chosen on ML10's val_tasks (conf/README.md)
   eval_episodes: 50
   zero_shot_target: data_mean  # ask for the training data's mean return, not the expert's (chosen on ML10's val_tasks: conf/README.md)
   eval_max_envs: 25          # environments alive at once: a Meta-World env holds ~23 MB, 250 ~5.9 GB
 trainer:
-  max_steps: 1000
-  check_val_every_n_epoch: 1 # zero-shot evaluation every 500 steps (the learning curve); the last one is the result
+  max_steps: 1600           # 1000 with every loss, then dt_only_steps
+  check_val_every_n_epoch: 1 # zero-shot evaluation every 400 steps (the learning curve); the last one is the result
   num_sanity_val_steps: 0
   precision: 32-true
   log_every_n_steps: 50

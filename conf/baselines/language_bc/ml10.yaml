@@ -8,7 +8,7 @@ data:
     context_length: 20
     batch_size: 16
     segments_per_trajectory: 2
-    steps_per_epoch: 500
+    steps_per_epoch: 400
 model:
   class_path: tgdt.baselines.language_bc.LanguageBCModule
   init_args:
@@ -22,7 +22,7 @@ model:
     eval_max_envs: 25
     zero_shot_target: data_mean
 trainer:
-  max_steps: 1000
+  max_steps: 1600
   check_val_every_n_epoch: 1
   num_sanity_val_steps: 0
   precision: 32-true

@@ -8,7 +8,7 @@ data:
     context_length: 20
     batch_size: 16
     segments_per_trajectory: 2
-    steps_per_epoch: 500
+    steps_per_epoch: 400
 model:
   class_path: tgdt.baselines.prompt_dt.PromptDTModule
   init_args:
@@ -26,7 +26,7 @@ model:
     prompt_length: 5
     prompt_quality: expert
 trainer:
-  max_steps: 1000
+  max_steps: 1600
   check_val_every_n_epoch: 1
   num_sanity_val_steps: 0
   precision: 32-true
