@@ -10,6 +10,27 @@ import tempfile  # noqa: E402
 os.environ.setdefault("TGDT_TEXT_CACHE", tempfile.mkdtemp(prefix="tgdt-text-cache-"))
 
 
+# ---- `tgdt fit` of a shipped config at a tiny budget ------------------------------------------
+from pathlib import Path  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+TINY_FIT = [
+    "--data.init_args.quality", "expert", "--data.init_args.collect_missing", "false",
+    "--data.init_args.batch_size", "4", "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
+    "--model.width", "16", "--model.layers", "1", "--model.tbm_anchors", "2", "--model.warmup_steps", "2",
+    "--model.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "2",
+    "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false",
+    "--model.dt_only_steps", "0",  # the configs' 600-step DT-only phase needs more than 4 steps
+]
+
+
+def tiny_fit(benchmark: str, data_root, out, *extra: str) -> list[str]:
+    """``tgdt fit --config conf/<benchmark>.yaml`` argv at :data:`TINY_FIT`'s budget on ``data_root``'s expert
+    data, logging to ``out``; ``extra`` comes last, so it overrides any of them (the last value wins)."""
+    return ["fit", "--config", str(REPO / "conf" / f"{benchmark}.yaml"), "--data.init_args.data_root", str(data_root),
+            "--trainer.default_root_dir", str(out), "--trainer.logger.init_args.save_dir", str(out), *TINY_FIT, *extra]
+
+
 # ---- tiny synthetic datasets, written once per test session ---------------------------------
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
@@ -76,21 +97,10 @@ def tiny_vel(tmp_path_factory):
 @pytest.fixture(scope="session")
 def tiny_vel_ckpt(tmp_path_factory, tiny_vel):
     """A tiny TG-DT fitted by ``tgdt fit --config conf/cheetah_vel.yaml`` on :func:`tiny_vel` (4 steps)."""
-    from pathlib import Path
-
     from tgdt.cli import main
 
-    repo = Path(__file__).resolve().parents[1]
     out = tmp_path_factory.mktemp("vel_fit")
-    code = main(["fit", "--config", str(repo / "conf" / "cheetah_vel.yaml"), "--data.init_args.quality", "expert",
-                 "--data.init_args.data_root", str(tiny_vel), "--trainer.default_root_dir", str(out),
-                 "--trainer.logger.init_args.save_dir", str(out),
-                 "--data.init_args.collect_missing", "false", "--data.init_args.batch_size", "4",
-                 "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
-                 "--model.width", "16", "--model.layers", "1", "--model.tbm_anchors", "2", "--model.warmup_steps", "2",
-                 "--model.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "100",
-                 "--model.dt_only_steps", "0",  # the config's 600-step DT-only phase needs more than 4 steps
-                 "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false"])
+    code = main(tiny_fit("cheetah_vel", tiny_vel, out, "--trainer.check_val_every_n_epoch", "100"))
     assert code == 0
     [ckpt] = out.glob("**/checkpoints/last.ckpt")
     return ckpt

@@ -259,19 +259,10 @@ def test_guidance_acts_on_the_contrast_of_the_text_and_no_text_actions(tiny_vel_
 
 
 def _tiny_vel_fit(data_root, run, text_dropout: float) -> list[str]:
-    from pathlib import Path
+    from conftest import tiny_fit
 
-    repo = Path(__file__).resolve().parents[1]
-    return ["fit", "--config", str(repo / "conf" / "cheetah_vel.yaml"), "--data.init_args.quality", "expert",
-            "--data.init_args.data_root", str(data_root), "--trainer.default_root_dir", str(run),
-            "--trainer.logger.init_args.save_dir", str(run), "--data.init_args.collect_missing", "false",
-            "--data.init_args.batch_size", "4", "--data.init_args.steps_per_epoch", "2",
-            "--data.init_args.context_length", "5", "--model.width", "16", "--model.layers", "1",
-            "--model.tbm_anchors", "2", "--model.warmup_steps", "2", "--model.eval_episodes", "1",
-            "--model.eval_tasks", "[7]", "--model.text_dropout", str(text_dropout), "--trainer.max_steps", "4",
-            "--model.dt_only_steps", "0",  # the config's 600-step DT-only phase needs more than 4 steps
-            "--trainer.check_val_every_n_epoch", "100", "--trainer.enable_progress_bar", "false",
-            "--trainer.enable_model_summary", "false"]
+    return tiny_fit("cheetah_vel", data_root, run, "--model.eval_episodes", "1", "--model.eval_tasks", "[7]",
+                    "--model.text_dropout", str(text_dropout), "--trainer.check_val_every_n_epoch", "100")
 
 
 def test_guidance_sweep_evaluates_each_weight_of_a_text_dropout_fit(tiny_vel, tmp_path, capsys):

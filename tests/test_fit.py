@@ -12,22 +12,13 @@ from tgdt.model.lightning import TGDTModule
 from tgdt.policy import TGDTPolicy, target_return_from_text
 from tgdt.tasks import TaskStats, load_suite
 
-REPO = Path(__file__).resolve().parents[1]
-TINY = [
-    "--data.init_args.collect_missing", "false", "--data.init_args.batch_size", "4",
-    "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
-    "--model.width", "16", "--model.layers", "1", "--model.tbm_anchors", "2", "--model.warmup_steps", "2",
-    "--model.eval_episodes", "2", "--trainer.max_steps", "4", "--trainer.check_val_every_n_epoch", "2",
-    "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false",
-    "--model.dt_only_steps", "0",  # the config's 600-step DT-only phase needs more than 4 steps
-]
+from conftest import REPO, tiny_fit
+from conftest import TINY_FIT as TINY
 
 
 def _fit(tmp_path, data_root, *extra):
     out = tmp_path / "run"
-    code = main(["fit", "--config", str(REPO / "conf" / "cheetah_dir.yaml"), "--data.init_args.quality", "expert",
-                 "--data.init_args.data_root", str(data_root), "--trainer.default_root_dir", str(out),
-                 "--trainer.logger.init_args.save_dir", str(out), *TINY, *extra])
+    code = main(tiny_fit("cheetah_dir", data_root, out, *extra))
     assert code == 0
     [ckpt] = out.glob("**/checkpoints/last.ckpt")
     return out, ckpt
@@ -177,9 +168,7 @@ def test_fit_on_ml10_evaluates_zero_shot_with_success(tmp_path, tiny_ml10):
 
     suite = load_suite("ml10")
     out = tmp_path / "run"
-    code = main(["fit", "--config", str(REPO / "conf" / "ml10.yaml"), "--data.init_args.quality", "expert",
-                 "--data.init_args.data_root", str(tiny_ml10), "--trainer.default_root_dir", str(out),
-                 "--trainer.logger.init_args.save_dir", str(out), *TINY, "--model.eval_tasks", f"[{suite.test_tasks[0]}]"])
+    code = main(tiny_fit("ml10", tiny_ml10, out, "--model.eval_tasks", f"[{suite.test_tasks[0]}]"))
     assert code == 0
     [result] = out.glob("**/zero_shot/val_step4.json")
     result = json.loads(result.read_text())
@@ -193,10 +182,7 @@ def test_a_val_tasks_split_trains_on_the_other_training_tasks_and_evaluates_the_
     import json
 
     out = tmp_path / "run"
-    assert main(["fit", "--config", str(REPO / "conf" / "ml10.yaml"), "--data.init_args.quality", "expert",
-                 "--data.init_args.data_root", str(tiny_ml10), "--trainer.default_root_dir", str(out),
-                 "--trainer.logger.init_args.save_dir", str(out), *TINY, "--model.eval_episodes", "1",
-                 "--data.init_args.val_tasks", "[9, 0]"]) == 0
+    assert main(tiny_fit("ml10", tiny_ml10, out, "--model.eval_episodes", "1", "--data.init_args.val_tasks", "[9, 0]")) == 0
     [result] = out.glob("**/zero_shot/val_step4.json")
     result = json.loads(result.read_text())
     assert set(result["tasks"]) == {"0", "9"}  # the held-out training tasks, not the test tasks
@@ -227,10 +213,8 @@ def test_fit_on_two_processes_fills_the_queues_from_both_and_writes_one_checkpoi
     import subprocess
 
     out = tmp_path / "ddp"
-    command = [shutil.which("tgdt"), "fit", "--config", str(REPO / "conf" / "cheetah_dir.yaml"),
-               "--data.init_args.quality", "expert", "--data.init_args.data_root", str(tiny_data),
-               "--trainer.default_root_dir", str(out), "--trainer.logger.init_args.save_dir", str(out), *TINY,
-               "--trainer.strategy", "ddp", "--trainer.devices", "2", "--trainer.accelerator", "cpu"]
+    command = [shutil.which("tgdt"), *tiny_fit("cheetah_dir", tiny_data, out, "--trainer.strategy", "ddp",
+                                               "--trainer.devices", "2", "--trainer.accelerator", "cpu")]
     done = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=tmp_path,
                           env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert done.returncode == 0, done.stderr[-3000:]
@@ -272,7 +256,7 @@ def test_a_continued_run_resumes_trains_its_extra_steps_and_tables_as_one_run(tm
     import sys
 
     source = tmp_path / "src" / "cheetah_dir" / "full" / "seed0"
-    options = ["--data.init_args.quality", "expert", "--data.init_args.data_root", str(tiny_data), *TINY]
+    options = ["--data.init_args.data_root", str(tiny_data), *TINY]
     assert main(["fit", "--config", str(REPO / "conf" / "cheetah_dir.yaml"), "--trainer.default_root_dir", str(source),
                  "--trainer.logger.init_args.save_dir", str(source), "--trainer.log_every_n_steps", "1", *options]) == 0
     (source / "done.json").write_text(json.dumps({"wall_s": 100, "extra": " ".join(options)}))  # as acceptance_runs.sh

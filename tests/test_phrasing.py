@@ -9,6 +9,8 @@ from omegaconf import OmegaConf
 from tgdt.tasks import TaskStats, load_suite
 from tgdt.tasks.phrasing import varied_description
 
+from conftest import REPO, tiny_fit
+
 HELD_OUT = Path(__file__).parent / "data" / "free_form.yaml"
 BENCHMARKS = ("cheetah_dir", "cheetah_vel", "ant_dir", "ml10", "ml45")
 
@@ -95,19 +97,11 @@ def test_free_form_eval_scores_a_val_split_checkpoint_on_grammar_sentences_only(
 
     from tgdt.cli import main
 
-    repo = Path(__file__).resolve().parents[1]
     seed = tmp_path / "runs" / "cheetah_vel" / "full" / "seed0"
-    assert main(["fit", "--config", str(repo / "conf" / "cheetah_vel.yaml"), "--data.init_args.quality", "expert",
-                 "--data.init_args.data_root", str(tiny_vel), "--data.init_args.val_tasks", "[4,12]",
-                 "--trainer.default_root_dir", str(seed), "--trainer.logger.init_args.save_dir", str(seed),
-                 "--data.init_args.collect_missing", "false", "--data.init_args.batch_size", "4",
-                 "--data.init_args.steps_per_epoch", "2", "--data.init_args.context_length", "5",
-                 "--model.width", "16", "--model.layers", "1", "--model.tbm_anchors", "2", "--model.warmup_steps", "2",
-                 "--model.eval_episodes", "2", "--trainer.max_steps", "2", "--trainer.check_val_every_n_epoch", "100",
-                 "--model.dt_only_steps", "0",  # the config's 600-step DT-only phase needs more than 2 steps
-                 "--trainer.enable_progress_bar", "false", "--trainer.enable_model_summary", "false"]) == 0
+    assert main(tiny_fit("cheetah_vel", tiny_vel, seed, "--data.init_args.val_tasks", "[4,12]", "--trainer.max_steps", "2",
+                         "--trainer.check_val_every_n_epoch", "100")) == 0
     (seed / "done.json").write_text("{}")
-    sys.path.insert(0, str(repo / "scripts"))
+    sys.path.insert(0, str(REPO / "scripts"))
     import free_form_eval
 
     out = tmp_path / "variety.json"
