@@ -3,7 +3,9 @@
     python scripts/adaptation_report.py   # -> results/adaptation.{json,md}, results/figures/adaptation_<benchmark>.png
 
 Per benchmark and setting: mean and (population) std over seeds of the mean test return (success
-rate on Meta-World), and whether few-shot beats zero-shot by more than both seed stds.
+rate on Meta-World), the return the adapted copies asked for (``--target``: with ``episodes_max``, the best
+return among the episodes fine-tuned on, per test task; the mean over tasks and seeds), and whether
+few-shot beats zero-shot by more than both seed stds.
 """
 
 from __future__ import annotations
@@ -26,8 +28,8 @@ def main() -> None:
     args = p.parse_args()
     from tgdt.utils.io import write_text_atomic
 
-    report, lines = {}, ["| benchmark | setting | lr, steps | seeds | return per seed | mean | std | success |",
-                         "|---|---|---|---|---|---|---|---|"]
+    report, lines = {}, ["| benchmark | setting | lr, steps | seeds | return per seed | mean | std | target asked | success |",
+                         "|---|---|---|---|---|---|---|---|---|"]
     for bench_dir in sorted(p for p in Path(args.runs).iterdir() if p.is_dir()):
         settings: dict[str, dict[int, dict]] = {}
         for path in sorted(bench_dir.glob("seed*/*.json")):
@@ -39,15 +41,19 @@ def main() -> None:
             returns = np.array([r["mean_return"] for r in runs.values()])
             v = {"seeds": {s: r["mean_return"] for s, r in sorted(runs.items())}, "mean": float(returns.mean()),
                  "std": float(returns.std()), "adaptation": next(iter(runs.values()))["adaptation"]}
+            targets = [[t.get("target_return") for t in r.get("tasks", {}).values()] for r in runs.values()]
+            if all(t and None not in t for t in targets):  # what the adapted copies asked for, task by task
+                v["target_mean"] = float(np.mean([np.mean(t) for t in targets]))
             if all("success_rate" in r for r in runs.values()):
                 v["success_mean"] = float(np.mean([r["success_rate"] for r in runs.values()]))
             entry[name] = v
             per_seed = ", ".join(f"{x:.1f}" for x in v["seeds"].values())
             success = f"{v['success_mean']:.0%}" if "success_mean" in v else ""
+            asked = f"{v['target_mean']:.1f}" if "target_mean" in v else ""
             a = v["adaptation"]
             tuning = "" if name == "share_0" else f"{a['lr']:g}, {a['steps']}"
             lines.append(f"| {bench_dir.name} | {_label(name)} | {tuning} | {len(runs)} | {per_seed} | {v['mean']:.1f} "
-                         f"| {v['std']:.1f} | {success} |")
+                         f"| {v['std']:.1f} | {asked} | {success} |")
         zero = entry.get("share_0")
         for name, v in entry.items():
             if name.startswith("few-shot") and zero:
