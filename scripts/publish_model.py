@@ -34,6 +34,10 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0, help="which seed's checkpoint to publish")
     p.add_argument("--zoo", default=str(ROOT / "zoo"))
     p.add_argument("--cards-only", action="store_true", help="rewrite every registered model's card from the registry")
+    p.add_argument("--seeds-only", action="store_true",
+                   help="keep the published weights and recompute the card's figures from every finished seed of --runs "
+                        "(for seeds that finished after publishing; no checkpoint needed, the published seed's "
+                        "evaluation must be the one already in the registry)")
     args = p.parse_args()
     zoo = Path(args.zoo)
     if args.cards_only:
@@ -46,6 +50,9 @@ def main() -> None:
         return
     if not args.runs:
         p.error("--runs is required (or --cards-only)")
+    if args.seeds_only:
+        update_seeds(Path(args.runs), args.seed, zoo)
+        return
     publish(Path(args.runs), args.seed, zoo)
 
 
@@ -66,19 +73,13 @@ def _extra(run: Path) -> str:
     return " ".join(k if v is None else f"{k} {v}" for k, v in options.items())
 
 
-def publish(runs: Path, seed: int, zoo: Path) -> None:
-    import torch
+def seed_figures(runs: Path, seed: int, benchmark: str) -> dict:
+    """The card's ``zero_shot`` block: every finished seed's final evaluation of ``runs`` with the config's target."""
+    import numpy as np
 
-    from acceptance_report import config_target, evaluations, final_evaluation, load_with_config_target
+    from acceptance_report import config_target, evaluations, final_evaluation
 
-    [ckpt] = sorted((runs / f"seed{seed}").glob("version_*/checkpoints/last.ckpt"))
-    module = load_with_config_target(ckpt)  # what conf/<benchmark>.yaml evaluates with
-    context = module.evaluation_context
-    benchmark, quality = context["benchmark"], context.get("quality", "medium")
-    if context.get("val_tasks"):
-        raise SystemExit(f"{ckpt}: a val_tasks (tuning) checkpoint; publish runs trained on every training task")
     target = config_target(benchmark)
-    # the figures: every seed's final evaluation with that target
     seeds = {}
     for seed_dir in sorted(runs.glob("seed*")):
         evals = evaluations(seed_dir)
@@ -90,8 +91,6 @@ def publish(runs: Path, seed: int, zoo: Path) -> None:
         seeds[int(seed_dir.name.removeprefix("seed"))] = final
     if seed not in seeds:
         raise SystemExit(f"seed {seed} of {runs} has not finished")
-    import numpy as np
-
     tasks = sorted(seeds[seed]["tasks"], key=int)
     per_task = {t: {"mean": float(np.mean([s["tasks"][t]["mean_return"] for s in seeds.values()])),
                     "std": float(np.std([s["tasks"][t]["mean_return"] for s in seeds.values()])),
@@ -100,6 +99,25 @@ def publish(runs: Path, seed: int, zoo: Path) -> None:
                     **({"success_rate": seeds[seed]["tasks"][t]["success_rate"]} if "success_rate" in seeds[seed]["tasks"][t] else {})}
                 for t in tasks}
     overall = np.array([s["mean_return"] for s in seeds.values()])
+    return {"episodes_per_task": seeds[seed]["episodes_per_task"], "eval_seed": seeds[seed]["seed"],
+            "seeds": sorted(seeds), "published_seed": seed,
+            "mean": float(overall.mean()), "std": float(overall.std()),
+            "published_seed_mean": seeds[seed]["mean_return"], "per_task": per_task,
+            **({"published_seed_success_rate": seeds[seed]["success_rate"]} if "success_rate" in seeds[seed] else {})}
+
+
+def publish(runs: Path, seed: int, zoo: Path) -> None:
+    import torch
+
+    from acceptance_report import config_target, load_with_config_target
+
+    [ckpt] = sorted((runs / f"seed{seed}").glob("version_*/checkpoints/last.ckpt"))
+    module = load_with_config_target(ckpt)  # what conf/<benchmark>.yaml evaluates with
+    context = module.evaluation_context
+    benchmark, quality = context["benchmark"], context.get("quality", "medium")
+    if context.get("val_tasks"):
+        raise SystemExit(f"{ckpt}: a val_tasks (tuning) checkpoint; publish runs trained on every training task")
+    figures = seed_figures(runs, seed, benchmark)  # every seed's final evaluation with the config's target
     name = f"{benchmark}-{quality}"
     folder = zoo / "tgdt" / name
     folder.mkdir(parents=True, exist_ok=True)
@@ -112,12 +130,8 @@ def publish(runs: Path, seed: int, zoo: Path) -> None:
         "trained_by": " ".join(filter(None, [f"tgdt fit --config conf/{benchmark}.yaml --seed_everything {seed}",
                                              _extra(runs / f"seed{seed}")])),
         "source_checkpoint_step": int(torch.load(ckpt, map_location="cpu", weights_only=False)["global_step"]),
-        "zero_shot_target": target,
-        "zero_shot": {"episodes_per_task": seeds[seed]["episodes_per_task"], "eval_seed": seeds[seed]["seed"],
-                      "seeds": sorted(seeds), "published_seed": seed,
-                      "mean": float(overall.mean()), "std": float(overall.std()),
-                      "published_seed_mean": seeds[seed]["mean_return"], "per_task": per_task,
-                      **({"published_seed_success_rate": seeds[seed]["success_rate"]} if "success_rate" in seeds[seed] else {})},
+        "zero_shot_target": config_target(benchmark),
+        "zero_shot": figures,
         "hyperparameters": {k: v for k, v in dict(module.hparams).items() if not k.startswith("_")},
     }
     write_card(folder, name, entry)
@@ -126,8 +140,38 @@ def publish(runs: Path, seed: int, zoo: Path) -> None:
     registry = json.loads((zoo / "registry.json").read_text())
     registry.setdefault("models", {})[name] = entry
     write_registry(zoo, registry)
-    print(f"published {name} ({entry['size_bytes'] / 1e6:.1f} MB) from {ckpt}: zero-shot {overall.mean():.1f} +- {overall.std():.1f} "
-          f"over seeds {sorted(seeds)}; seed {seed}: {seeds[seed]['mean_return']:.1f}")
+    print(f"published {name} ({entry['size_bytes'] / 1e6:.1f} MB) from {ckpt}: zero-shot {figures['mean']:.1f} +- "
+          f"{figures['std']:.1f} over seeds {figures['seeds']}; seed {seed}: {figures['published_seed_mean']:.1f}")
+
+
+def update_seeds(runs: Path, seed: int, zoo: Path) -> None:
+    """Rewrite a published model's figures from every finished seed of ``runs``; its weights stay as they are.
+
+    ``runs`` must be the folder the model was published from: the model is found by the benchmark and
+    quality of the runs (their ``done.json`` options), and the published seed's evaluation in ``runs``
+    must equal the registry's, or nothing is written.
+    """
+    registry = json.loads((zoo / "registry.json").read_text())
+    benchmark = runs.parent.name
+    extra = _extra(runs / f"seed{seed}").split()
+    quality = extra[extra.index("--data.init_args.quality") + 1] if "--data.init_args.quality" in extra else "medium"
+    name = f"{benchmark}-{quality}"
+    entry = registry.get("models", {}).get(name)
+    if entry is None:
+        raise SystemExit(f"{name} is not in {zoo / 'registry.json'}: publish it first (without --seeds-only)")
+    figures = seed_figures(runs, seed, benchmark)
+    published = entry["zero_shot"]
+    if published["published_seed"] != seed or abs(published["published_seed_mean"] - figures["published_seed_mean"]) > 1e-6:
+        raise SystemExit(f"{runs}: seed {seed} scores {figures['published_seed_mean']:.3f}, the published {name} "
+                         f"(seed {published['published_seed']}) {published['published_seed_mean']:.3f}: not the runs it came from")
+    entry["zero_shot"] = figures
+    folder = zoo / entry["folder"]
+    write_card(folder, name, entry)
+    entry["files"]["README.md"] = sha256(folder / "README.md")
+    entry["size_bytes"] = sum((folder / f).stat().st_size for f in entry["files"])
+    write_registry(zoo, registry)
+    print(f"{name}: zero-shot {figures['mean']:.1f} +- {figures['std']:.1f} over seeds {figures['seeds']} "
+          f"(weights of seed {seed} unchanged)")
 
 
 def load_family(benchmark: str) -> str:

@@ -174,3 +174,35 @@ def test_a_cards_command_keeps_the_last_value_of_an_option_given_twice(tmp_path)
     assert _extra(tmp_path) == "--model.text_angles true --model.dt_only_steps 600 --data.init_args.quality expert"
     (tmp_path / "done.json").write_text(json.dumps({"extra": "--model.tbc false --data.init_args.val_tasks [3,14]"}))
     assert _extra(tmp_path) == "--model.tbc false --data.init_args.val_tasks [3,14]"
+
+
+def test_seeds_that_finish_after_publishing_update_the_card_and_never_the_weights(tmp_path):
+    """``publish_model.py --seeds-only``: the figures follow the finished seeds, the weights stay, other runs are refused."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    zoo_copy, runs = tmp_path / "zoo", tmp_path / "runs" / "cheetah_dir" / "full"
+    shutil.copytree(root / "zoo", zoo_copy)
+    shutil.copytree(root / "results" / "runs" / "zoo_dt600" / "cheetah_dir" / "full", runs)  # cheetah_dir-expert's 3 seeds
+    before = json.loads((zoo_copy / "registry.json").read_text())["models"]["cheetah_dir-expert"]
+    weights = (zoo_copy / before["folder"] / "model.safetensors").read_bytes()
+
+    def seeds_only(*args):
+        return subprocess.run([sys.executable, str(root / "scripts" / "publish_model.py"), "--runs", str(runs),
+                               "--zoo", str(zoo_copy), "--seeds-only", *args], capture_output=True, text=True)
+
+    (runs / "seed2" / "done.json").unlink()  # seed 2 has not finished: two seeds' figures
+    assert seeds_only().returncode == 0
+    entry = json.loads((zoo_copy / "registry.json").read_text())["models"]["cheetah_dir-expert"]
+    assert entry["zero_shot"]["seeds"] == [0, 1] and entry["zero_shot"]["mean"] != before["zero_shot"]["mean"]
+    assert "seeds [0, 1]" in (zoo_copy / before["folder"] / "README.md").read_text()
+    assert (zoo_copy / before["folder"] / "model.safetensors").read_bytes() == weights
+    assert entry["files"]["model.safetensors"] == before["files"]["model.safetensors"]
+    shutil.copy(root / "results" / "runs" / "zoo_dt600" / "cheetah_dir" / "full" / "seed2" / "done.json", runs / "seed2")
+    assert seeds_only().returncode == 0  # all three again: the registry's entry as shipped
+    assert json.loads((zoo_copy / "registry.json").read_text())["models"]["cheetah_dir-expert"] == before
+    refused = seeds_only("--seed", "1")  # seed 1 is not the published checkpoint
+    assert refused.returncode != 0 and "not the runs it came from" in refused.stderr
