@@ -125,9 +125,17 @@ QUALITY_COLUMNS = {
 }
 
 
+def config_steps(benchmark: str) -> int:
+    """``trainer.max_steps`` of conf/<benchmark>.yaml: the budget every method of the benchmark trains for today."""
+    from omegaconf import OmegaConf
+
+    return int(OmegaConf.load(ROOT / "conf" / f"{benchmark}.yaml").trainer.max_steps)
+
+
 def quality_tables() -> str:
     """README's Tables 3 and 4: the test tasks' mean +- std over seeds, from results/quality_*.json (a cell
-    with fewer than 3 seeds says how many; an empty cell has none yet)."""
+    with fewer than 3 seeds says how many; an empty cell has none yet; a cell whose runs trained for another
+    number of steps than the benchmark's config today says how many)."""
     import json
 
     lines = []
@@ -135,21 +143,31 @@ def quality_tables() -> str:
         files = {f: ROOT / "results" / f"{f}.json" for f, _, _ in columns}
         reports = {f: json.loads(path.read_text())["benchmarks"] for f, path in files.items() if path.exists()}
         lines += [f"**{quality.capitalize()} data** (test tasks; 3 seeds unless a cell says otherwise):", "",
-                  "| benchmark | " + " | ".join(c for _, _, c in columns) + f" | {quality} data |",
-                  "|---|" + "---|" * (len(columns) + 1)]
+                  "| benchmark | steps | " + " | ".join(c for _, _, c in columns) + f" | {quality} data |",
+                  "|---|---|" + "---|" * (len(columns) + 1)]
         for benchmark in MUJOCO:
-            cells, data = [], ""
+            cells, cell_steps, data = [], [], ""
             for folder, variant, _ in columns:
                 b = reports.get(folder, {}).get(benchmark, {})
                 v = b.get("variants", {}).get(variant)
                 data = data or (f"{b['dataset'][quality]['mean_return']:.1f}" if quality in b.get("dataset", {}) else "")
                 if not v:
                     cells.append("")
+                    cell_steps.append([])
                     continue
                 n = len(v["seeds"])
-                cells.append(f"{v['mean']:.1f} +- {v['std']:.1f}" + (f" ({n} seeds)" if n == 2 else "") if n > 1
-                             else f"{v['mean']:.1f} (seed {next(iter(v['seeds']))})")
-            lines.append(f"| {benchmark} | " + " | ".join(cells) + f" | {data} |")
+                cell = (f"{v['mean']:.1f} +- {v['std']:.1f}" + (f" ({n} seeds)" if n == 2 else "") if n > 1
+                        else f"{v['mean']:.1f} (seed {next(iter(v['seeds']))})")
+                cells.append(cell)
+                cell_steps.append(sorted({s["step"] for s in v["seeds"].values()}))
+            # the steps the row's runs trained for, beside today's config: where the cells differ, each says its own
+            today = config_steps(benchmark)
+            distinct = sorted({n for steps in cell_steps for n in steps})
+            if len(distinct) > 1:
+                cells = [c + (f" ({' / '.join(map(str, st))} steps)" if st and st != [today] else "")
+                         for c, st in zip(cells, cell_steps)]
+            steps = (f"{distinct[0]}" if len(distinct) == 1 else "per cell") + ("" if distinct == [today] else f" (today {today})")
+            lines.append(f"| {benchmark} | {steps} | " + " | ".join(cells) + f" | {data} |")
         lines.append("")
     return "\n".join(lines)
 

@@ -217,6 +217,46 @@ def test_test_asks_for_a_fixed_return_when_target_is_a_number(tiny_vel_ckpt, tmp
     assert "must be a number or one of expert_mean" in capsys.readouterr().err
 
 
+def test_tables_3_and_4_say_the_steps_their_runs_trained_for(tmp_path, monkeypatch):
+    """A row of runs older than today's config says so; a row of mixed configs says it per cell."""
+    import shutil
+    import sys
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    import experiments
+
+    monkeypatch.setattr(experiments, "ROOT", tmp_path)
+    (tmp_path / "conf").mkdir()
+    for b in experiments.MUJOCO:
+        shutil.copy(REPO / "conf" / f"{b}.yaml", tmp_path / "conf")
+    today = experiments.config_steps("cheetah_vel")
+    assert today == 1600  # conf/cheetah_vel.yaml as shipped
+
+    def variant(mean, step):
+        return {"mean": mean, "std": 1.0, "seeds": {str(s): {"step": step} for s in range(3)}}
+
+    def write(folder, variants):
+        (tmp_path / "results").mkdir(exist_ok=True)
+        report = {"benchmarks": {"cheetah_vel": {"dataset": {"expert": {"mean_return": -22.1}}, "variants": variants}}}
+        (tmp_path / "results" / f"{folder}.json").write_text(json.dumps(report))
+
+    def expert_row():  # Cheetah-vel's row of the expert table (the mixed table, with no runs here, follows it)
+        return next(line for line in experiments.quality_tables().splitlines() if line.startswith("| cheetah_vel"))
+
+    write("quality_expert", {"full": variant(-200.0, 1000), "text_off": variant(-150.0, 1000)})
+    write("quality_expert_weight_dt10", {"full": variant(-30.0, 1000)})
+    row = expert_row()
+    assert row.startswith("| cheetah_vel | 1000 (today 1600) | -200.0 +- 1.0 |") and "steps)" not in row
+    write("quality_expert_weight_dt10", {"full": variant(-30.0, today)})  # one column refitted at today's config
+    row = expert_row()
+    assert row.startswith("| cheetah_vel | per cell (today 1600) | -200.0 +- 1.0 (1000 steps) |")
+    assert "| -30.0 +- 1.0 |" in row and "-150.0 +- 1.0 (1000 steps)" in row
+    write("quality_expert", {"full": variant(-200.0, today)})
+    write("quality_expert_weight_dt10", {"full": variant(-30.0, today)})
+    row = expert_row()
+    assert row.startswith("| cheetah_vel | 1600 | -200.0 +- 1.0 |")
+
+
 def test_experiments_list_every_missing_run_as_one_command(tmp_path, monkeypatch):
     import subprocess
     import sys
