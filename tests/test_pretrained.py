@@ -186,7 +186,7 @@ def test_seeds_that_finish_after_publishing_update_the_card_and_never_the_weight
     root = Path(__file__).resolve().parents[1]
     zoo_copy, runs = tmp_path / "zoo", tmp_path / "runs" / "cheetah_dir" / "full"
     shutil.copytree(root / "zoo", zoo_copy)
-    shutil.copytree(root / "results" / "runs" / "zoo_dt600" / "cheetah_dir" / "full", runs)  # cheetah_dir-expert's 3 seeds
+    shutil.copytree(root / "results" / "runs" / "quality_expert_weight_dt10" / "cheetah_dir" / "full", runs)  # cheetah_dir-expert's 3 seeds
     before = json.loads((zoo_copy / "registry.json").read_text())["models"]["cheetah_dir-expert"]
     weights = (zoo_copy / before["folder"] / "model.safetensors").read_bytes()
 
@@ -201,7 +201,7 @@ def test_seeds_that_finish_after_publishing_update_the_card_and_never_the_weight
     assert "seeds [0, 1]" in (zoo_copy / before["folder"] / "README.md").read_text()
     assert (zoo_copy / before["folder"] / "model.safetensors").read_bytes() == weights
     assert entry["files"]["model.safetensors"] == before["files"]["model.safetensors"]
-    shutil.copy(root / "results" / "runs" / "zoo_dt600" / "cheetah_dir" / "full" / "seed2" / "done.json", runs / "seed2")
+    shutil.copy(root / "results" / "runs" / "quality_expert_weight_dt10" / "cheetah_dir" / "full" / "seed2" / "done.json", runs / "seed2")
     assert seeds_only().returncode == 0  # all three again: the registry's entry as shipped
     assert json.loads((zoo_copy / "registry.json").read_text())["models"]["cheetah_dir-expert"] == before
     refused = seeds_only("--seed", "1")  # seed 1 is not the published checkpoint
