@@ -8,7 +8,11 @@ Takes seed ``--seed``'s last checkpoint of a folder of acceptance runs (``script
 and a README.md model card whose figures are the runs' own final zero-shot evaluations (every seed
 of the folder: per test task and overall; the published seed's beside them), then registers the
 folder's files with their sha256 in zoo/registry.json. ``--cards-only`` rewrites every registered
-model's card from the registry (no checkpoint needed).
+model's card from the registry (no checkpoint needed). ``--seeds-only`` keeps a published model's weights
+and takes its card's figures again from every seed of ``--runs`` that has finished since (its committed
+copy in results/runs/ will do: no checkpoint needed):
+
+    python scripts/publish_model.py --runs results/runs/zoo_dt600/ant_dir/full --seeds-only
 """
 
 from __future__ import annotations
