@@ -40,6 +40,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+CONF = ROOT / "conf"  # today's configs: the code's own, wherever the results are (tests move ROOT)
 ALL = ("cheetah_dir", "cheetah_vel", "ant_dir", "ml10", "ml45")
 MUJOCO = ("cheetah_dir", "cheetah_vel", "ant_dir")
 SEEDS = (0, 1, 2)
@@ -129,7 +130,7 @@ def config_steps(benchmark: str) -> int:
     """``trainer.max_steps`` of conf/<benchmark>.yaml: the budget every method of the benchmark trains for today."""
     from omegaconf import OmegaConf
 
-    return int(OmegaConf.load(ROOT / "conf" / f"{benchmark}.yaml").trainer.max_steps)
+    return int(OmegaConf.load(CONF / f"{benchmark}.yaml").trainer.max_steps)
 
 
 def quality_tables() -> str:
@@ -159,14 +160,15 @@ def quality_tables() -> str:
                 cell = (f"{v['mean']:.1f} +- {v['std']:.1f}" + (f" ({n} seeds)" if n == 2 else "") if n > 1
                         else f"{v['mean']:.1f} (seed {next(iter(v['seeds']))})")
                 cells.append(cell)
-                cell_steps.append(sorted({s["step"] for s in v["seeds"].values()}))
+                cell_steps.append(sorted({s["step"] for s in v["seeds"].values() if "step" in s}))
             # the steps the row's runs trained for, beside today's config: where the cells differ, each says its own
             today = config_steps(benchmark)
             distinct = sorted({n for steps in cell_steps for n in steps})
             if len(distinct) > 1:
                 cells = [c + (f" ({' / '.join(map(str, st))} steps)" if st and st != [today] else "")
                          for c, st in zip(cells, cell_steps)]
-            steps = (f"{distinct[0]}" if len(distinct) == 1 else "per cell") + ("" if distinct == [today] else f" (today {today})")
+            steps = "" if not distinct else (f"{distinct[0]}" if len(distinct) == 1 else "per cell") + (
+                "" if distinct == [today] else f" (today {today})")
             lines.append(f"| {benchmark} | {steps} | " + " | ".join(cells) + f" | {data} |")
         lines.append("")
     return "\n".join(lines)

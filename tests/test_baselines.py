@@ -219,16 +219,12 @@ def test_test_asks_for_a_fixed_return_when_target_is_a_number(tiny_vel_ckpt, tmp
 
 def test_tables_3_and_4_say_the_steps_their_runs_trained_for(tmp_path, monkeypatch):
     """A row of runs older than today's config says so; a row of mixed configs says it per cell."""
-    import shutil
     import sys
 
     sys.path.insert(0, str(REPO / "scripts"))
     import experiments
 
-    monkeypatch.setattr(experiments, "ROOT", tmp_path)
-    (tmp_path / "conf").mkdir()
-    for b in experiments.MUJOCO:
-        shutil.copy(REPO / "conf" / f"{b}.yaml", tmp_path / "conf")
+    monkeypatch.setattr(experiments, "ROOT", tmp_path)  # the results move; today's configs stay the code's
     today = experiments.config_steps("cheetah_vel")
     assert today == 1600  # conf/cheetah_vel.yaml as shipped
 
@@ -333,7 +329,8 @@ def test_experiments_readme_tables_come_from_the_result_files(tmp_path, monkeypa
         "dataset": {"expert": {"mean_return": 309.7}}}}}))
     tables = experiments.quality_tables()
     [row] = [line for line in tables.splitlines() if line.startswith("| ant_dir") and line.endswith("| 309.7 |")]
-    assert row.split(" | ")[1:4] == ["20.0 +- 8.2", "", "5.0 (seed 1)"]  # TG-DT, no TBC (none yet), no TBM (one seed)
+    # no step recorded: no steps said; then TG-DT, no TBC (none yet), no TBM (one seed)
+    assert row.split(" | ")[1:5] == ["", "20.0 +- 8.2", "", "5.0 (seed 1)"]
     assert "| cheetah_vel |  |  |" in tables  # no results file of that benchmark: empty cells, no figure made up
 
 
