@@ -157,9 +157,8 @@ def quality_tables() -> str:
                     cell_steps.append([])
                     continue
                 n = len(v["seeds"])
-                cell = (f"{v['mean']:.1f} +- {v['std']:.1f}" + (f" ({n} seeds)" if n == 2 else "") if n > 1
-                        else f"{v['mean']:.1f} (seed {next(iter(v['seeds']))})")
-                cells.append(cell)
+                cells.append(f"{v['mean']:.1f} +- {v['std']:.1f}" + (f" ({n} seeds)" if n == 2 else "") if n > 1
+                             else f"{v['mean']:.1f} (seed {next(iter(v['seeds']))})")
                 cell_steps.append(sorted({s["step"] for s in v["seeds"].values() if "step" in s}))
             # the steps the row's runs trained for, beside today's config: where the cells differ, each says its own
             today = config_steps(benchmark)

@@ -77,13 +77,12 @@ def _extra(run: Path) -> str:
     return " ".join(k if v is None else f"{k} {v}" for k, v in options.items())
 
 
-def seed_figures(runs: Path, seed: int, benchmark: str) -> dict:
-    """The card's ``zero_shot`` block: every finished seed's final evaluation of ``runs`` with the config's target."""
+def seed_figures(runs: Path, seed: int, target: str) -> dict:
+    """The card's ``zero_shot`` block: every finished seed's final evaluation of ``runs`` with ``target``."""
     import numpy as np
 
-    from acceptance_report import config_target, evaluations, final_evaluation
+    from acceptance_report import evaluations, final_evaluation
 
-    target = config_target(benchmark)
     seeds = {}
     for seed_dir in sorted(runs.glob("seed*")):
         evals = evaluations(seed_dir)
@@ -121,7 +120,8 @@ def publish(runs: Path, seed: int, zoo: Path) -> None:
     benchmark, quality = context["benchmark"], context.get("quality", "medium")
     if context.get("val_tasks"):
         raise SystemExit(f"{ckpt}: a val_tasks (tuning) checkpoint; publish runs trained on every training task")
-    figures = seed_figures(runs, seed, benchmark)  # every seed's final evaluation with the config's target
+    target = config_target(benchmark)
+    figures = seed_figures(runs, seed, target)  # every seed's final evaluation with the config's target
     name = f"{benchmark}-{quality}"
     folder = zoo / "tgdt" / name
     folder.mkdir(parents=True, exist_ok=True)
@@ -134,7 +134,7 @@ def publish(runs: Path, seed: int, zoo: Path) -> None:
         "trained_by": " ".join(filter(None, [f"tgdt fit --config conf/{benchmark}.yaml --seed_everything {seed}",
                                              _extra(runs / f"seed{seed}")])),
         "source_checkpoint_step": int(torch.load(ckpt, map_location="cpu", weights_only=False)["global_step"]),
-        "zero_shot_target": config_target(benchmark),
+        "zero_shot_target": target,
         "zero_shot": figures,
         "hyperparameters": {k: v for k, v in dict(module.hparams).items() if not k.startswith("_")},
     }
@@ -163,7 +163,7 @@ def update_seeds(runs: Path, seed: int, zoo: Path) -> None:
     entry = registry.get("models", {}).get(name)
     if entry is None:
         raise SystemExit(f"{name} is not in {zoo / 'registry.json'}: publish it first (without --seeds-only)")
-    figures = seed_figures(runs, seed, benchmark)
+    figures = seed_figures(runs, seed, entry["zero_shot_target"])  # the target the card states
     published = entry["zero_shot"]
     if published["published_seed"] != seed or abs(published["published_seed_mean"] - figures["published_seed_mean"]) > 1e-6:
         raise SystemExit(f"{runs}: seed {seed} scores {figures['published_seed_mean']:.3f}, the published {name} "
