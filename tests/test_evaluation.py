@@ -350,3 +350,29 @@ def test_reference_policies_script_refuses_a_val_split_of_test_tasks(capsys):
     assert exit_info.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "error: --val ant_dir: val_tasks must be training tasks of 'ant_dir'; got [6, 14]" in err
+
+
+def test_data_speeds_reads_the_forward_velocity_the_env_reports(monkeypatch):
+    """scripts/data_speeds.py: a stored trajectory's speed is the env's x_velocity, from its observations alone."""
+    from pathlib import Path
+
+    from tgdt.data.store import Episode
+
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[1] / "scripts"))
+    import data_speeds
+
+    suite = load_suite("cheetah_vel")
+    env = suite.make_env(26)
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    observations, actions, velocities = [obs], [], []
+    for t in range(200):  # a gait that drifts: a bang-bang action on a slow clock
+        a = np.where(np.sin(t / 3 + np.arange(6)) > 0, 1.0, -1.0) * rng.uniform(0.5, 1, 6)
+        obs, reward, _, _, info = env.step(a.astype(np.float32))
+        observations.append(obs), actions.append(a), velocities.append(info["x_velocity"])
+    e = Episode(np.array(observations), np.array(actions), np.zeros(200), np.zeros(200, bool), np.zeros(200, bool))
+    assert abs(np.mean(velocities)) > 0.1  # it moves, so another observation entry would not pass by chance
+    assert data_speeds.speeds([e])[0] == pytest.approx(np.mean(velocities), abs=0.01)
+    report = data_speeds.split_report(suite, {26: [e, e]})
+    assert report["tasks"][26]["mean_velocity"] == pytest.approx(np.mean(velocities), abs=0.01)
+    assert report["tasks"][26]["trajectory_mean_abs_error"] == pytest.approx(abs(np.mean(velocities) - 2.025), abs=0.01)
