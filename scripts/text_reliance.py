@@ -54,5 +54,5 @@ def main() -> None:
 if __name__ == "__main__":
     try:
         main()
-    except ValueError as err:  # a bad --model / --ckpt_path, or a single training task: one line, nothing written
+    except (ValueError, FileNotFoundError) as err:  # a bad --model / --ckpt_path, a single training task, no dataset: one line, nothing written
         sys.exit(f"text_reliance: {err}")

@@ -516,3 +516,14 @@ def test_goal_words_must_be_paper_or_fine(tmp_path, capsys):
     _refused(capsys, _fit_argv(tmp_path, "--data.init_args.goal_words", "exact"),
              "goal_words must be one of paper, fine, got 'exact'")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_text_reliance_without_the_models_dataset_says_so_in_one_line(tmp_path):
+    """scripts/text_reliance.py where the model's training data was never collected: which dataset, and how to make it."""
+    out = tmp_path / "out.json"
+    done = subprocess.run([sys.executable, str(REPO / "scripts" / "text_reliance.py"), "--model", "zoo:cheetah_dir-medium",
+                           "--out", str(out)], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "TGDT_DATA": str(tmp_path / "empty")})
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    assert done.stderr.strip().splitlines()[-1].startswith("text_reliance: no complete dataset tgdt/cheetah_dir/")
+    assert "tgdt data collect" in done.stderr and not out.exists()
