@@ -371,8 +371,11 @@ def test_data_speeds_reads_the_forward_velocity_the_env_reports(monkeypatch):
         obs, reward, _, _, info = env.step(a.astype(np.float32))
         observations.append(obs), actions.append(a), velocities.append(info["x_velocity"])
     e = Episode(np.array(observations), np.array(actions), np.zeros(200), np.zeros(200, bool), np.zeros(200, bool))
-    assert abs(np.mean(velocities)) > 0.1  # it moves, so another observation entry would not pass by chance
+    assert abs(np.mean(velocities)) > 0.1  # it moves
     assert data_speeds.speeds([e])[0] == pytest.approx(np.mean(velocities), abs=0.01)
+    close = [i for i in range(e.observations.shape[1])
+             if abs(e.observations[1:, i].mean() - np.mean(velocities)) < 0.01]
+    assert close == [data_speeds.FORWARD_VELOCITY]  # no other observation entry would pass by chance
     report = data_speeds.split_report(suite, {26: [e, e]})
     assert report["tasks"][26]["mean_velocity"] == pytest.approx(np.mean(velocities), abs=0.01)
     assert report["tasks"][26]["trajectory_mean_abs_error"] == pytest.approx(abs(np.mean(velocities) - 2.025), abs=0.01)
