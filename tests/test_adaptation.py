@@ -57,6 +57,25 @@ def test_few_shot_trains_the_decoder_alone_for_the_given_steps(pretrained, tiny_
     assert module.evaluation_context["state_mean"] == TGDTModule.from_checkpoint(pretrained).evaluation_context["state_mean"]
 
 
+def test_few_shot_rehearsal_keeps_the_training_tasks_at_their_share_of_the_segments(pretrained, tiny_vel):
+    module = TGDTModule.from_checkpoint(pretrained)
+    before = _snapshot(module)
+    callback = FewShotFinetune(task=2, episodes=2, steps=3, lr=1e-2, rehearsal=0.75)
+    trainer, data = _finetune(module, callback, tiny_vel)
+    train_tasks = list(data.suite.train_tasks)
+    assert sorted(data.train_episodes) == sorted([*train_tasks, 2]) and len(data.train_episodes[2]) == 2
+    assert data.task_weights[2] == pytest.approx(0.25) and sum(data.task_weights.values()) == pytest.approx(1.0)
+    drawn = [s["task"] for s in data._stream()]  # steps_per_epoch x batch_size = 200 segments
+    assert 0.15 < sum(t == 2 for t in drawn) / len(drawn) < 0.35 and len(set(drawn) - {2}) > 1
+    training = [e for t in train_tasks for e in data.train_episodes[t]]
+    assert all("Cheetah-vel" in e.meta["description"] for e in training)  # each read with its own description
+    assert module.finetuning["rehearsal"] == 0.75 and trainer.global_step == 3
+    changed = {k for k in before if not torch.equal(before[k], _snapshot(module)[k])}
+    assert changed and changed <= _decoder_keys(module)
+    with pytest.raises(ValueError, match=r"rehearsal must be a share of the segments in \[0, 1\), got 1"):
+        FewShotFinetune(task=2, rehearsal=1)
+
+
 def test_data_sharing_trains_on_the_nearest_training_trajectories_described_as_the_test_task(pretrained, tiny_vel, monkeypatch):
     module = TGDTModule.from_checkpoint(pretrained)
     test_tasks = set(module.evaluation_suite().test_tasks)
@@ -157,6 +176,8 @@ def test_tgdt_adapt_command_writes_the_test_json_with_what_was_adapted(pretraine
     (["--strategy", "few-shot", "--lr", "2"], "--lr must be in (0, 1), got 2.0"),
     (["--strategy", "share", "--tasks", "3"], "task 3 is not a test task of cheetah_vel"),
     (["--strategy", "few-shot", "--retrieval", "random"], "--retrieval random applies to --strategy share only, not few-shot"),
+    (["--strategy", "few-shot", "--rehearsal", "1"], "--rehearsal must be a share of the segments in [0, 1), got 1.0"),
+    (["--strategy", "share", "--rehearsal", "0.5"], "--rehearsal applies to --strategy few-shot only, not share"),
 ])
 def test_tgdt_adapt_refuses_bad_input_in_one_line(pretrained, tiny_vel, tmp_path, capsys, args, message):
     code = main(["adapt", "--ckpt_path", str(pretrained), "--steps", "1", "--eval-episodes", "1",

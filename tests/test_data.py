@@ -272,6 +272,26 @@ def test_each_epoch_draws_new_segments():
     assert [s["timesteps"][-1].item() for s in again] == [s["timesteps"][-1].item() for s in first]  # seeded
 
 
+def test_task_weights_draw_each_task_at_its_share_and_bad_weights_are_refused():
+    rng = np.random.default_rng(0)
+    episodes = {t: [_fake_episode(t, 30, rng)] for t in range(4)}
+
+    def tasks(weights, samples=2000):
+        stream = SegmentStream(episodes, 5, np.zeros(17), np.ones(17), rtg_scale=1.0, quality="expert", seed=0,
+                               samples=samples, task_weights=weights)
+        return np.array([s["task"] for s in stream])
+
+    drawn = tasks({0: 0.0, 1: 1.0, 2: 1.0, 3: 6.0})
+    assert not (drawn == 0).any()  # weight 0: never
+    assert 0.70 < np.mean(drawn == 3) < 0.80 and 0.08 < np.mean(drawn == 1) < 0.17
+    balanced = tasks(None, samples=400)
+    assert all(np.sum(balanced == t) == 100 for t in range(4))  # no weights: every pass one of each task
+    for bad, message in (({0: 1.0, 1: 1.0}, "every task"), ({0: -1.0, 1: 1, 2: 1, 3: 1}, "weight >= 0"),
+                         ({t: 0.0 for t in range(4)}, "not all be 0")):
+        with pytest.raises(ValueError, match=message):
+            tasks(bad)
+
+
 def test_start_share_opens_that_share_of_windows_at_the_first_step():
     rng = np.random.default_rng(0)
     episodes = {t: [_fake_episode(t, 200, rng) for _ in range(3)] for t in range(2)}

@@ -101,6 +101,9 @@ def _build_parser() -> argparse.ArgumentParser:
                        help="share: the trajectories with the nearest descriptions (the paper's), or k drawn at random "
                        "(the control for the description's part)")
     adapt.add_argument("--episodes", type=int, default=5, help="few-shot: test-task trajectories to fine-tune on")
+    adapt.add_argument("--rehearsal", type=float, default=0.0,
+                       help="few-shot: share of the segments drawn from the training tasks' own data (0: the test "
+                       "task's episodes alone, the paper's)")
     adapt.add_argument("--steps", type=int, default=200, help="fine-tuning optimiser steps per test task")
     adapt.add_argument("--lr", type=float, default=1e-4, help="fine-tuning AdamW learning rate (constant)")
     adapt.add_argument("--batch-size", type=int, default=16, help="segments per fine-tuning step")
@@ -302,7 +305,12 @@ def _run_adapt(args: argparse.Namespace) -> int:
         raise ValueError(f"--lr must be in (0, 1), got {args.lr}")
     if args.retrieval != "nearest" and args.strategy != "share":
         raise ValueError(f"--retrieval {args.retrieval} applies to --strategy share only, not {args.strategy}")
+    if not 0 <= args.rehearsal < 1:
+        raise ValueError(f"--rehearsal must be a share of the segments in [0, 1), got {args.rehearsal}")
+    if args.rehearsal and args.strategy != "few-shot":
+        raise ValueError(f"--rehearsal applies to --strategy few-shot only, not {args.strategy}")
     what = (f"k{args.k}" + ("_random" if args.retrieval == "random" else "")) if args.strategy == "share" else f"episodes{args.episodes}"
+    what += f"_rehearsal{args.rehearsal:g}" if args.rehearsal else ""
     output = Path(args.output) if args.output else default_output.with_name(f"{default_output.name}.adapt_{args.strategy}_{what}.json")
     if output.is_dir():
         raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
@@ -315,7 +323,7 @@ def _run_adapt(args: argparse.Namespace) -> int:
     result = adapt(module, args.strategy, args.tasks, k=args.k, episodes=args.episodes, steps=args.steps, lr=args.lr,
                    batch_size=args.batch_size, seed=args.seed, eval_episodes=args.eval_episodes,
                    eval_seed=args.eval_seed, quality=args.quality, target=args.target,
-                   retrieval=args.retrieval, data_root=args.data_root)
+                   retrieval=args.retrieval, rehearsal=args.rehearsal, data_root=args.data_root)
     result["checkpoint" if args.ckpt_path else "model"] = source
     print(f"adapted ({args.strategy}, {what}, {args.steps} steps at lr {args.lr}) then " + format_result(result))
     print(f"written to {write_result(result, output)}")

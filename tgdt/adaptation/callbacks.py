@@ -73,6 +73,10 @@ class DecoderFinetuning(BaseFinetuning):
     def episodes(self, datamodule, pl_module) -> list:
         raise NotImplementedError
 
+    def train_on(self, datamodule, episodes: list) -> None:
+        """Make ``episodes`` (the test task's, as :meth:`episodes` chose them) the data module's training data."""
+        datamodule.train_episodes = {self.task: episodes}
+
     def _test_description(self, pl_module):
         return pl_module.zero_shot_tasks([self.task])[0]
 
@@ -93,7 +97,7 @@ class DecoderFinetuning(BaseFinetuning):
         pl_module.check_test_task(self.task)
         data.load_state_dict(context)  # the pretrained statistics, not ones recomputed from the chosen data
         episodes = self.episodes(data, pl_module)
-        data.train_episodes = {self.task: episodes}
+        self.train_on(data, episodes)
         returns = [e.episode_return for e in episodes]
         self._target_return = {"model": None, "episodes_max": max(returns), "episodes_mean": sum(returns) / len(returns)}[self.target]
         super().setup(trainer, pl_module, stage)  # -> freeze_before_training
@@ -123,16 +127,34 @@ class FewShotFinetune(DecoderFinetuning):
     They come from :meth:`~tgdt.data.datamodule.OfflineDataModule.few_shot_episodes` (the data
     module's quality unless ``quality`` is given), evenly spaced over the task's dataset, each
     described as the test task at its own return with statistics inferred from training tasks.
+
+    ``rehearsal`` (not in the paper) is the share of the fine-tuning segments drawn from the training
+    tasks' own trajectories, each read with its own description, as in training: the decoder then
+    learns the test task from its few episodes without forgetting how returns and descriptions
+    condition it elsewhere. 0 (the default) fine-tunes on the test task's episodes alone.
     """
 
     strategy = "few-shot"
 
     def __init__(self, task: int, episodes: int = 5, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0,
-                 quality: str | None = None, target: str = "model"):
+                 quality: str | None = None, target: str = "model", rehearsal: float = 0.0):
         super().__init__(task, steps, lr, warmup_steps, target)
         if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
             raise ValueError(f"episodes must be a positive number of test-task trajectories, got {episodes!r}")
-        self.n_episodes, self.quality = episodes, quality
+        if isinstance(rehearsal, bool) or not isinstance(rehearsal, (int, float)) or not 0 <= rehearsal < 1:
+            raise ValueError(f"rehearsal must be a share of the segments in [0, 1), got {rehearsal!r}")
+        self.n_episodes, self.quality, self.rehearsal = episodes, quality, float(rehearsal)
+
+    def train_on(self, datamodule, episodes: list) -> None:
+        if not self.rehearsal:
+            return super().train_on(datamodule, episodes)
+        train = datamodule.train_episodes  # the training tasks' episodes, as the checkpoint trained on them
+        datamodule.train_episodes = {**train, self.task: episodes}
+        datamodule.task_weights = {**{t: self.rehearsal / len(train) for t in train}, self.task: 1 - self.rehearsal}
+
+    def freeze_before_training(self, pl_module) -> None:
+        super().freeze_before_training(pl_module)
+        pl_module.finetuning["rehearsal"] = self.rehearsal
 
     def episodes(self, datamodule, pl_module) -> list:
         picked = datamodule.few_shot_episodes(self.task, self.n_episodes, self.quality)

@@ -23,6 +23,7 @@ def adapt(
     quality: str | None = None,
     target: str = "model",
     retrieval: str = "nearest",
+    rehearsal: float = 0.0,
     data_root: str | None = None,
     progress: bool = False,
 ) -> dict:
@@ -44,6 +45,8 @@ def adapt(
             or "episodes_mean" (of the episodes it was fine-tuned on); see DecoderFinetuning.
         retrieval: share: "nearest" (the paper's: the nearest descriptions) or "random" (the control:
             k training trajectories drawn uniformly); see DataSharing.
+        rehearsal: few-shot: the share of the segments drawn from the training tasks' own
+            trajectories (0: the test task's episodes alone, the paper's); see FewShotFinetune.
     """
     import lightning as L
     import torch
@@ -62,6 +65,10 @@ def adapt(
 
     if retrieval not in RETRIEVALS:
         raise ValueError(f"retrieval must be one of {', '.join(RETRIEVALS)}, got {retrieval!r}")
+    if isinstance(rehearsal, bool) or not isinstance(rehearsal, (int, float)) or not 0 <= rehearsal < 1:
+        raise ValueError(f"rehearsal must be a share of the segments in [0, 1), got {rehearsal!r}")
+    if rehearsal and strategy != "few-shot":
+        raise ValueError(f"rehearsal is a few-shot option (the training tasks' data beside the test task's), not {strategy!r}'s")
     check_evaluation_options(tasks, eval_episodes, eval_seed)
     todo = module.zero_shot_tasks(tasks)
     n_eval = module.hparams.eval_episodes if eval_episodes is None else eval_episodes
@@ -70,7 +77,7 @@ def adapt(
     quality = quality or context.get("quality", "medium")
     settings = {"strategy": strategy, "steps": steps, "lr": lr, "batch_size": batch_size, "seed": seed,
                 "quality": quality, "target": target, "trained": decoder_names(module.model), "loss": "dt"}
-    settings.update({"k": k, "retrieval": retrieval} if strategy == "share" else {"episodes": episodes})
+    settings.update({"k": k, "retrieval": retrieval} if strategy == "share" else {"episodes": episodes, "rehearsal": rehearsal})
     if strategy == "share" and k == 0:  # plain zero-shot: nothing to fine-tune on
         result = module.zero_shot([t.task for t in todo], n_eval, first_seed, progress)
         result["adaptation"] = settings
@@ -82,7 +89,7 @@ def adapt(
     per_task = {}
     for j, task in enumerate(todo):
         callback = (DataSharing(task.task, k, steps, lr, target=target, retrieval=retrieval, seed=seed) if strategy == "share"
-                    else FewShotFinetune(task.task, episodes, steps, lr, quality=quality, target=target))
+                    else FewShotFinetune(task.task, episodes, steps, lr, quality=quality, target=target, rehearsal=rehearsal))
         data = copy.copy(base)
         data.train_episodes = dict(base.train_episodes)  # the callback replaces the copy's, not base's
         # the pretrained weights are never changed in place; the frozen text encoder's cache (token

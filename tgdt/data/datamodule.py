@@ -50,9 +50,19 @@ class SegmentStream(IterableDataset):
                  state_std: np.ndarray, rtg_scale: float, quality: str, seed: int, samples: int = 16_000,
                  segments_per_trajectory: int = 1, negative_gap: float | None = None,
                  variants: dict[int, list[list[str]]] | None = None, text_variety: float = 0.0,
-                 start_share: float = 0.0):
+                 start_share: float = 0.0, task_weights: dict[int, float] | None = None):
         self.episodes = episodes
         self.tasks = sorted(episodes)
+        # None: task-balanced (each pass over the tasks a permutation of them); else each trajectory
+        # draw picks its task with these probabilities (few-shot rehearsal: see tgdt.adaptation)
+        self.task_p = None
+        if task_weights is not None:
+            if sorted(task_weights) != self.tasks or any(not w >= 0 for w in task_weights.values()):
+                raise ValueError(f"task_weights must give every task {self.tasks} a weight >= 0, got {task_weights}")
+            w = np.array([task_weights[t] for t in self.tasks], dtype=np.float64)
+            if not w.sum() > 0:
+                raise ValueError(f"task_weights must not all be 0, got {task_weights}")
+            self.task_p = w / w.sum()
         self.k = context_length
         self.state_mean, self.state_std = state_mean.astype(np.float32), state_std.astype(np.float32)
         self.rtg_scale = rtg_scale
@@ -91,7 +101,8 @@ class SegmentStream(IterableDataset):
             count = self.samples // info.num_workers + (info.id < self.samples % info.num_workers)
         produced = 0
         while produced < count:
-            for task in rng.permutation(self.tasks):
+            order = rng.permutation(self.tasks) if self.task_p is None else rng.choice(self.tasks, len(self.tasks), p=self.task_p)
+            for task in order:
                 episode_index = int(rng.integers(len(self.episodes[int(task)])))
                 variant = None
                 if self.text_variety > 0 and rng.random() < self.text_variety:
@@ -251,6 +262,8 @@ class OfflineDataModule(L.LightningDataModule):
         self.state_mean: np.ndarray | None = None
         self.state_std: np.ndarray | None = None
         self.train_episodes: dict[int, list[Episode]] = {}
+        # how often each task of train_episodes is drawn (None: task-balanced); set by few-shot rehearsal
+        self.task_weights: dict[int, float] | None = None
         self.train_stats: dict[int, dict] | None = None
         self.data_returns: dict[int, dict] | None = None
 
@@ -352,7 +365,8 @@ class OfflineDataModule(L.LightningDataModule):
                              segments_per_trajectory=self.hparams.segments_per_trajectory,
                              negative_gap=self.hparams.negative_gap,
                              variants=self.text_variants() if variety > 0 else None, text_variety=variety,
-                             start_share=self.hparams.get("start_share", 0.0))
+                             start_share=self.hparams.get("start_share", 0.0),
+                             task_weights=self.task_weights)
 
     def text_variants(self) -> dict[int, list[list[str]]]:
         """Each training trajectory's grammar sentences: ``text_variants`` of them, seeded by (seed, task, index)."""
