@@ -29,6 +29,13 @@ TARGETS = ("model", "episodes_max", "episodes_mean")  # what an adapted copy ask
 RETRIEVALS = ("nearest", "random")  # which training trajectories data sharing takes (DataSharing)
 
 
+def check_rehearsal(value) -> float:
+    """``value`` as FewShotFinetune's ``rehearsal`` (a share of the segments in [0, 1)), or one line saying why not."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value < 1:
+        raise ValueError(f"rehearsal must be a share of the segments in [0, 1), got {value!r}")
+    return float(value)
+
+
 def decoder_names(model) -> list[str]:
     """The names of :data:`DECODER` that ``model`` has (a shared-token model has no ``decoder_tokens``)."""
     return [name for name in DECODER if getattr(model, name, None) is not None]
@@ -141,9 +148,7 @@ class FewShotFinetune(DecoderFinetuning):
         super().__init__(task, steps, lr, warmup_steps, target)
         if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
             raise ValueError(f"episodes must be a positive number of test-task trajectories, got {episodes!r}")
-        if isinstance(rehearsal, bool) or not isinstance(rehearsal, (int, float)) or not 0 <= rehearsal < 1:
-            raise ValueError(f"rehearsal must be a share of the segments in [0, 1), got {rehearsal!r}")
-        self.n_episodes, self.quality, self.rehearsal = episodes, quality, float(rehearsal)
+        self.n_episodes, self.quality, self.rehearsal = episodes, quality, check_rehearsal(rehearsal)
 
     def train_on(self, datamodule, episodes: list) -> None:
         if not self.rehearsal:

@@ -51,7 +51,7 @@ def adapt(
     import lightning as L
     import torch
 
-    from tgdt.adaptation.callbacks import DataSharing, FewShotFinetune, decoder_names
+    from tgdt.adaptation.callbacks import RETRIEVALS, DataSharing, FewShotFinetune, check_rehearsal, decoder_names
     from tgdt.data.datamodule import datamodule_from_context
     from tgdt.evaluation import aggregate
     from tgdt.model.checks import check_evaluation_options
@@ -61,13 +61,9 @@ def adapt(
     for name, value in (("k", k), ("batch_size", batch_size)):
         if isinstance(value, bool) or not isinstance(value, int) or value < (0 if name == "k" else 1):
             raise ValueError(f"{name} must be an integer >= {0 if name == 'k' else 1}, got {value!r}")
-    from tgdt.adaptation.callbacks import RETRIEVALS
-
     if retrieval not in RETRIEVALS:
         raise ValueError(f"retrieval must be one of {', '.join(RETRIEVALS)}, got {retrieval!r}")
-    if isinstance(rehearsal, bool) or not isinstance(rehearsal, (int, float)) or not 0 <= rehearsal < 1:
-        raise ValueError(f"rehearsal must be a share of the segments in [0, 1), got {rehearsal!r}")
-    if rehearsal and strategy != "few-shot":
+    if check_rehearsal(rehearsal) and strategy != "few-shot":
         raise ValueError(f"rehearsal is a few-shot option (the training tasks' data beside the test task's), not {strategy!r}'s")
     check_evaluation_options(tasks, eval_episodes, eval_seed)
     todo = module.zero_shot_tasks(tasks)
