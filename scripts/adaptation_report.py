@@ -3,7 +3,7 @@
     python scripts/adaptation_report.py   # -> results/adaptation.{json,md}, results/figures/adaptation_<benchmark>.png
 
 Per benchmark and setting: mean and (population) std over seeds of the mean test return (success
-rate on Meta-World), the return the adapted copies asked for (``--target``: with ``episodes_max``, the best
+rate on Meta-World), each test task's mean return over seeds (``task_means``), the return the adapted copies asked for (``--target``: with ``episodes_max``, the best
 return among the episodes fine-tuned on, per test task; the mean over tasks and seeds), and whether
 few-shot beats zero-shot by more than both seed stds.
 """
@@ -44,6 +44,9 @@ def main() -> None:
             targets = [[t.get("target_return") for t in r.get("tasks", {}).values()] for r in runs.values()]
             if all(t and None not in t for t in targets):  # what the adapted copies asked for, task by task
                 v["target_mean"] = float(np.mean([np.mean(t) for t in targets]))
+            tasks = sorted(next(iter(runs.values())).get("tasks", {}), key=int)
+            if tasks and all(sorted(r.get("tasks", {}), key=int) == tasks for r in runs.values()):  # each test task, over seeds
+                v["task_means"] = {t: float(np.mean([r["tasks"][t]["mean_return"] for r in runs.values()])) for t in tasks}
             if all("success_rate" in r for r in runs.values()):
                 v["success_mean"] = float(np.mean([r["success_rate"] for r in runs.values()]))
             entry[name] = v
