@@ -42,6 +42,8 @@ def main() -> None:
     p.add_argument("--target", default="model", help="what an adapted copy asks for (tgdt adapt --target)")
     p.add_argument("--quality", default=None, help="data the adaptation episodes come from (default: the model's)")
     p.add_argument("--rehearsal", type=float, default=0.0, help="few-shot: share of training-task segments (tgdt adapt --rehearsal)")
+    p.add_argument("--share", type=int, default=0,
+                   help="few-shot: training trajectories with the nearest descriptions added (tgdt adapt --share)")
     p.add_argument("--tag", default="", help="suffix of the JSON names (for comparing fine-tuning settings)")
     args = p.parse_args()
 
@@ -74,7 +76,8 @@ def main() -> None:
                                k=0 if strategy == "few-shot" else int(n), retrieval=retrieval,
                                episodes=int(n) if strategy == "few-shot" else 1, steps=args.steps, lr=lr,
                                seed=seed, target=args.target if strategy == "few-shot" or n != "0" else "model",
-                               quality=args.quality, rehearsal=args.rehearsal if strategy == "few-shot" else 0.0)
+                               quality=args.quality, rehearsal=args.rehearsal if strategy == "few-shot" else 0.0,
+                               share=args.share if strategy == "few-shot" else 0)
                 result.update(checkpoint=str(ckpts[-1]), wall_s=round(time.perf_counter() - start, 1),
                               machine=f"{platform.machine()}, {torch.get_num_threads()} torch threads, CPU")
                 write_result(result, out)

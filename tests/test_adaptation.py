@@ -76,6 +76,28 @@ def test_few_shot_rehearsal_keeps_the_training_tasks_at_their_share_of_the_segme
         FewShotFinetune(task=2, rehearsal=1)
 
 
+def test_few_shot_with_share_adds_the_trajectories_data_sharing_takes_to_the_test_tasks_episodes(pretrained, tiny_vel):
+    sharing = DataSharing(task=26, k=3, steps=1, lr=1e-3)
+    _finetune(TGDTModule.from_checkpoint(pretrained), sharing, tiny_vel)
+    module = TGDTModule.from_checkpoint(pretrained)
+    before = _snapshot(module)
+    callback = FewShotFinetune(task=26, episodes=2, steps=3, lr=1e-2, share=3)
+    trainer, data = _finetune(module, callback, tiny_vel)
+    own, shared = callback.chosen[:2], callback.chosen[2:]
+    assert all(c["task"] == 26 for c in own) and shared == sharing.chosen  # data sharing's choice, in its order
+    assert list(data.train_episodes) == [26] and len(data.train_episodes[26]) == 5
+    query = module.zero_shot_tasks([26])[0].description.split(" Its corresponding")[0]
+    assert all(e.meta["description"].split(" Its corresponding")[0] == query for e in data.train_episodes[26])
+    assert [e.meta.get("shared_from_task") for e in data.train_episodes[26][2:]] == [c["task"] for c in shared]
+    assert module.finetuning["share"] == 3 and trainer.global_step == 3
+    changed = {k for k in before if not torch.equal(before[k], _snapshot(module)[k])}
+    assert changed and changed <= _decoder_keys(module)
+    with pytest.raises(ValueError, match="share must be a number of training trajectories >= 0, got -1"):
+        FewShotFinetune(task=2, share=-1)
+    with pytest.raises(ValueError, match="share is a few-shot option"):
+        adapt(module, "share", [26], k=1, share=2)
+
+
 def test_data_sharing_trains_on_the_nearest_training_trajectories_described_as_the_test_task(pretrained, tiny_vel, monkeypatch):
     module = TGDTModule.from_checkpoint(pretrained)
     test_tasks = set(module.evaluation_suite().test_tasks)
@@ -178,6 +200,8 @@ def test_tgdt_adapt_command_writes_the_test_json_with_what_was_adapted(pretraine
     (["--strategy", "few-shot", "--retrieval", "random"], "--retrieval random applies to --strategy share only, not few-shot"),
     (["--strategy", "few-shot", "--rehearsal", "1"], "--rehearsal must be a share of the segments in [0, 1), got 1.0"),
     (["--strategy", "share", "--rehearsal", "0.5"], "--rehearsal applies to --strategy few-shot only, not share"),
+    (["--strategy", "few-shot", "--share", "-2"], "--share must be >= 0 training trajectories, got -2"),
+    (["--strategy", "share", "--share", "4"], "--share applies to --strategy few-shot only, not share"),
 ])
 def test_tgdt_adapt_refuses_bad_input_in_one_line(pretrained, tiny_vel, tmp_path, capsys, args, message):
     code = main(["adapt", "--ckpt_path", str(pretrained), "--steps", "1", "--eval-episodes", "1",

@@ -84,9 +84,6 @@ class DecoderFinetuning(BaseFinetuning):
         """Make ``episodes`` (the test task's, as :meth:`episodes` chose them) the data module's training data."""
         datamodule.train_episodes = {self.task: episodes}
 
-    def _test_description(self, pl_module):
-        return pl_module.zero_shot_tasks([self.task])[0]
-
     # ---- Lightning hooks ---------------------------------------------------------------------
     def setup(self, trainer, pl_module, stage: str) -> None:
         if stage != "fit":
@@ -139,16 +136,22 @@ class FewShotFinetune(DecoderFinetuning):
     tasks' own trajectories, each read with its own description, as in training: the decoder then
     learns the test task from its few episodes without forgetting how returns and descriptions
     condition it elsewhere. 0 (the default) fine-tunes on the test task's episodes alone.
+
+    ``share`` (not in the paper) adds the ``share`` training trajectories that :class:`DataSharing`
+    would take (the nearest descriptions, each read as the test task at its own return) to the test
+    task's episodes: the paper's two adaptation methods at once. The fine-tuning set is then the
+    episodes and the shared trajectories together, drawn as one task's data; 0 (the default) adds none.
     """
 
     strategy = "few-shot"
 
     def __init__(self, task: int, episodes: int = 5, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0,
-                 quality: str | None = None, target: str = "model", rehearsal: float = 0.0):
+                 quality: str | None = None, target: str = "model", rehearsal: float = 0.0, share: int = 0):
         super().__init__(task, steps, lr, warmup_steps, target)
         if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
             raise ValueError(f"episodes must be a positive number of test-task trajectories, got {episodes!r}")
         self.n_episodes, self.quality, self.rehearsal = episodes, quality, check_rehearsal(rehearsal)
+        self.share = check_share(share)
 
     def train_on(self, datamodule, episodes: list) -> None:
         if not self.rehearsal:
@@ -159,12 +162,17 @@ class FewShotFinetune(DecoderFinetuning):
 
     def freeze_before_training(self, pl_module) -> None:
         super().freeze_before_training(pl_module)
-        pl_module.finetuning["rehearsal"] = self.rehearsal
+        pl_module.finetuning.update(rehearsal=self.rehearsal, share=self.share)
 
     def episodes(self, datamodule, pl_module) -> list:
         picked = datamodule.few_shot_episodes(self.task, self.n_episodes, self.quality)
         self.chosen = [{"task": self.task, "return": round(e.episode_return, 3)} for e in picked]
-        return picked
+        if not self.share:
+            return picked
+        # retrieved before the training tasks are replaced: from the data the checkpoint trained on
+        shared, chosen = shared_trajectories(datamodule, pl_module, self.task, self.share)
+        self.chosen += chosen
+        return picked + shared
 
 
 class DataSharing(DecoderFinetuning):
@@ -192,29 +200,46 @@ class DataSharing(DecoderFinetuning):
         self.k, self.retrieval, self.seed = k, retrieval, seed
 
     def episodes(self, datamodule, pl_module) -> list:
-        from tgdt.model.checks import text_cache_dir
-        from tgdt.retrieval import nearest_trajectories
-        from tgdt.tasks import TaskStats, describe_trajectory, infer_task_stats
-
-        query = self._test_description(pl_module).description
-        # the set training cached on disk (same data module, same texts): read, not re-encoded; a
-        # no-op when the cache is already in memory (adapt() shares one across its copies)
-        pl_module.text_encoder.precompute(datamodule.descriptions(), cache_dir=text_cache_dir())
-        if self.retrieval == "nearest":
-            nearest = nearest_trajectories(pl_module, query, datamodule.train_episodes, self.k)
-        else:
-            nearest = random_trajectories(datamodule.train_episodes, self.k, (self.seed, self.task))
-        train_stats = {int(t): TaskStats(**s) for t, s in pl_module.evaluation_context["train_stats"].items()}
-        stats = infer_task_stats(datamodule.suite, self.task, train_stats)
-        shared, self.chosen = [], []
-        for task, index, similarity in nearest:
-            e = datamodule.train_episodes[task][index]
-            text = describe_trajectory(datamodule.suite, self.task, stats, e.episode_return).text
-            shared.append(dataclasses.replace(e, meta={**e.meta, "description": text, "shared_from_task": task}))
-            self.chosen.append({"task": task, "index": index,
-                                "similarity": None if similarity is None else round(similarity, 4),
-                                "return": round(e.episode_return, 3)})
+        shared, self.chosen = shared_trajectories(datamodule, pl_module, self.task, self.k, self.retrieval, self.seed)
         return shared
+
+
+def check_share(value) -> int:
+    """``value`` as FewShotFinetune's ``share`` (a number of shared training trajectories, >= 0), or one line saying why not."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ValueError(f"share must be a number of training trajectories >= 0, got {value!r}")
+    return value
+
+
+def shared_trajectories(datamodule, pl_module, task: int, k: int, retrieval: str = "nearest", seed: int = 0) -> tuple[list, list[dict]]:
+    """Data sharing's choice for ``task``: ``k`` training trajectories of ``datamodule``, each described as
+    ``task`` at its own return, and what they were ({task, index, similarity, return} each).
+
+    ``retrieval``: "nearest" (the descriptions nearest the test task's) or "random" (drawn per
+    (``seed``, ``task``)); see :class:`DataSharing`.
+    """
+    from tgdt.model.checks import text_cache_dir
+    from tgdt.retrieval import nearest_trajectories
+    from tgdt.tasks import TaskStats, describe_trajectory, infer_task_stats
+
+    query = pl_module.zero_shot_tasks([task])[0].description
+    # the set training cached on disk (same data module, same texts): read, not re-encoded; a
+    # no-op when the cache is already in memory (adapt() shares one across its copies)
+    pl_module.text_encoder.precompute(datamodule.descriptions(), cache_dir=text_cache_dir())
+    if retrieval == "nearest":
+        nearest = nearest_trajectories(pl_module, query, datamodule.train_episodes, k)
+    else:
+        nearest = random_trajectories(datamodule.train_episodes, k, (seed, task))
+    train_stats = {int(t): TaskStats(**s) for t, s in pl_module.evaluation_context["train_stats"].items()}
+    stats = infer_task_stats(datamodule.suite, task, train_stats)
+    shared, chosen = [], []
+    for source, index, similarity in nearest:
+        e = datamodule.train_episodes[source][index]
+        text = describe_trajectory(datamodule.suite, task, stats, e.episode_return).text
+        shared.append(dataclasses.replace(e, meta={**e.meta, "description": text, "shared_from_task": source}))
+        chosen.append({"task": source, "index": index, "similarity": None if similarity is None else round(similarity, 4),
+                       "return": round(e.episode_return, 3)})
+    return shared, chosen
 
 
 def random_trajectories(episodes: dict[int, list], k: int, seed) -> list[tuple[int, int, None]]:

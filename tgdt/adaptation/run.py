@@ -24,6 +24,7 @@ def adapt(
     target: str = "model",
     retrieval: str = "nearest",
     rehearsal: float = 0.0,
+    share: int = 0,
     data_root: str | None = None,
     progress: bool = False,
 ) -> dict:
@@ -47,11 +48,13 @@ def adapt(
             k training trajectories drawn uniformly); see DataSharing.
         rehearsal: few-shot: the share of the segments drawn from the training tasks' own
             trajectories (0: the test task's episodes alone, the paper's); see FewShotFinetune.
+        share: few-shot: training trajectories with the nearest descriptions added to the test task's
+            episodes, as data sharing takes them (0: none, the paper's); see FewShotFinetune.
     """
     import lightning as L
     import torch
 
-    from tgdt.adaptation.callbacks import RETRIEVALS, DataSharing, FewShotFinetune, check_rehearsal, decoder_names
+    from tgdt.adaptation.callbacks import RETRIEVALS, DataSharing, FewShotFinetune, check_rehearsal, check_share, decoder_names
     from tgdt.data.datamodule import datamodule_from_context
     from tgdt.evaluation import aggregate
     from tgdt.model.checks import check_evaluation_options
@@ -65,6 +68,8 @@ def adapt(
         raise ValueError(f"retrieval must be one of {', '.join(RETRIEVALS)}, got {retrieval!r}")
     if check_rehearsal(rehearsal) and strategy != "few-shot":
         raise ValueError(f"rehearsal is a few-shot option (the training tasks' data beside the test task's), not {strategy!r}'s")
+    if check_share(share) and strategy != "few-shot":
+        raise ValueError(f"share is a few-shot option (shared training trajectories beside the test task's episodes), not {strategy!r}'s; data sharing alone is k")
     check_evaluation_options(tasks, eval_episodes, eval_seed)
     todo = module.zero_shot_tasks(tasks)
     n_eval = module.hparams.eval_episodes if eval_episodes is None else eval_episodes
@@ -73,7 +78,7 @@ def adapt(
     quality = quality or context.get("quality", "medium")
     settings = {"strategy": strategy, "steps": steps, "lr": lr, "batch_size": batch_size, "seed": seed,
                 "quality": quality, "target": target, "trained": decoder_names(module.model), "loss": "dt"}
-    settings.update({"k": k, "retrieval": retrieval} if strategy == "share" else {"episodes": episodes, "rehearsal": rehearsal})
+    settings.update({"k": k, "retrieval": retrieval} if strategy == "share" else {"episodes": episodes, "rehearsal": rehearsal, "share": share})
     if strategy == "share" and k == 0:  # plain zero-shot: nothing to fine-tune on
         result = module.zero_shot([t.task for t in todo], n_eval, first_seed, progress)
         result["adaptation"] = settings
@@ -85,7 +90,8 @@ def adapt(
     per_task = {}
     for j, task in enumerate(todo):
         callback = (DataSharing(task.task, k, steps, lr, target=target, retrieval=retrieval, seed=seed) if strategy == "share"
-                    else FewShotFinetune(task.task, episodes, steps, lr, quality=quality, target=target, rehearsal=rehearsal))
+                    else FewShotFinetune(task.task, episodes, steps, lr, quality=quality, target=target, rehearsal=rehearsal,
+                                        share=share))
         data = copy.copy(base)
         data.train_episodes = dict(base.train_episodes)  # the callback replaces the copy's, not base's
         # the pretrained weights are never changed in place; the frozen text encoder's cache (token
