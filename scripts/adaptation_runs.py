@@ -44,6 +44,8 @@ def main() -> None:
     p.add_argument("--rehearsal", type=float, default=0.0, help="few-shot: share of training-task segments (tgdt adapt --rehearsal)")
     p.add_argument("--share", type=int, default=0,
                    help="few-shot: training trajectories with the nearest descriptions added (tgdt adapt --share)")
+    p.add_argument("--tune", default="decoder", choices=("decoder", "text"),
+                   help="few-shot: what the episodes train (tgdt adapt --tune)")
     p.add_argument("--tag", default="", help="suffix of the JSON names (for comparing fine-tuning settings)")
     args = p.parse_args()
 
@@ -77,7 +79,8 @@ def main() -> None:
                                episodes=int(n) if strategy == "few-shot" else 1, steps=args.steps, lr=lr,
                                seed=seed, target=args.target if strategy == "few-shot" or n != "0" else "model",
                                quality=args.quality, rehearsal=args.rehearsal if strategy == "few-shot" else 0.0,
-                               share=args.share if strategy == "few-shot" else 0)
+                               share=args.share if strategy == "few-shot" else 0,
+                               tune=args.tune if strategy == "few-shot" else "decoder")
                 result.update(checkpoint=str(ckpts[-1]), wall_s=round(time.perf_counter() - start, 1),
                               machine=f"{platform.machine()}, {torch.get_num_threads()} torch threads, CPU")
                 write_result(result, out)

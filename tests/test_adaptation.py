@@ -98,6 +98,29 @@ def test_few_shot_with_share_adds_the_trajectories_data_sharing_takes_to_the_tes
         adapt(module, "share", [26], k=1, share=2)
 
 
+def test_few_shot_tune_text_learns_an_offset_of_the_text_alone_and_the_copy_reads_it(pretrained, tiny_vel):
+    fresh = TGDTModule.from_checkpoint(pretrained)
+    assert fresh.model.text_shift is None and "model.text_shift" not in fresh.state_dict()  # no trained model has one
+    module = TGDTModule.from_checkpoint(pretrained)
+    before = _snapshot(module)
+    callback = FewShotFinetune(task=2, episodes=2, steps=3, lr=1e-2, tune="text")
+    trainer, data = _finetune(module, callback, tiny_vel)
+    assert trainer.global_step == 3 and list(data.train_episodes) == [2]
+    after = _snapshot(module)
+    assert not {k for k in before if not torch.equal(before[k], after[k])}  # every weight and buffer as pretrained
+    shift = module.model.text_shift
+    assert shift is not None and shift.abs().max() > 0 and shift.shape[1] == module.model.cfg.width
+    assert module.finetuning["trained"] == ["text_shift"] and module.finetuning["tune"] == "text"
+    text = [module.zero_shot_tasks([2])[0].description]
+    fresh.eval(), module.eval()  # as in a rollout
+    k_fresh, k_tuned = fresh.text_memory(text).kv[0][0], module.text_memory(text).kv[0][0]
+    assert not torch.allclose(k_fresh, k_tuned)  # the copy's rollouts read the tuned text
+    with pytest.raises(ValueError, match="tune must be one of decoder, text, got 'head'"):
+        FewShotFinetune(task=2, tune="head")
+    with pytest.raises(ValueError, match="tune is a few-shot option"):
+        adapt(fresh, "share", [2], k=1, tune="text")
+
+
 def test_data_sharing_trains_on_the_nearest_training_trajectories_described_as_the_test_task(pretrained, tiny_vel, monkeypatch):
     module = TGDTModule.from_checkpoint(pretrained)
     test_tasks = set(module.evaluation_suite().test_tasks)
@@ -202,6 +225,7 @@ def test_tgdt_adapt_command_writes_the_test_json_with_what_was_adapted(pretraine
     (["--strategy", "share", "--rehearsal", "0.5"], "--rehearsal applies to --strategy few-shot only, not share"),
     (["--strategy", "few-shot", "--share", "-2"], "--share must be >= 0 training trajectories, got -2"),
     (["--strategy", "share", "--share", "4"], "--share applies to --strategy few-shot only, not share"),
+    (["--strategy", "share", "--tune", "text"], "--tune text applies to --strategy few-shot only, not share"),
 ])
 def test_tgdt_adapt_refuses_bad_input_in_one_line(pretrained, tiny_vel, tmp_path, capsys, args, message):
     code = main(["adapt", "--ckpt_path", str(pretrained), "--steps", "1", "--eval-episodes", "1",

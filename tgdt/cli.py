@@ -107,6 +107,9 @@ def _build_parser() -> argparse.ArgumentParser:
     adapt.add_argument("--share", type=int, default=0,
                        help="few-shot: also fine-tune on the training trajectories with the nearest descriptions, as "
                        "--strategy share takes them (0: none, the paper's)")
+    adapt.add_argument("--tune", default="decoder", choices=("decoder", "text"),
+                       help="few-shot: what the episodes train: the decoder (the paper's), or an offset of the test "
+                       "description's tokens with every weight frozen (prompt tuning)")
     adapt.add_argument("--steps", type=int, default=200, help="fine-tuning optimiser steps per test task")
     adapt.add_argument("--lr", type=float, default=1e-4, help="fine-tuning AdamW learning rate (constant)")
     adapt.add_argument("--batch-size", type=int, default=16, help="segments per fine-tuning step")
@@ -319,6 +322,9 @@ def _run_adapt(args: argparse.Namespace) -> int:
         raise ValueError(f"--share applies to --strategy few-shot only, not {args.strategy} (data sharing alone is --k)")
     what += f"_rehearsal{args.rehearsal:g}" if args.rehearsal else ""
     what += f"_share{args.share}" if args.share else ""
+    if args.tune != "decoder" and args.strategy != "few-shot":
+        raise ValueError(f"--tune {args.tune} applies to --strategy few-shot only, not {args.strategy}")
+    what += f"_tune-{args.tune}" if args.tune != "decoder" else ""
     output = Path(args.output) if args.output else default_output.with_name(f"{default_output.name}.adapt_{args.strategy}_{what}.json")
     if output.is_dir():
         raise ValueError(f"--output {output} is a folder; give the path of a JSON file to write")
@@ -332,7 +338,7 @@ def _run_adapt(args: argparse.Namespace) -> int:
                    batch_size=args.batch_size, seed=args.seed, eval_episodes=args.eval_episodes,
                    eval_seed=args.eval_seed, quality=args.quality, target=args.target,
                    retrieval=args.retrieval, rehearsal=args.rehearsal, share=args.share,
-                   data_root=args.data_root)
+                   tune=args.tune, data_root=args.data_root)
     result["checkpoint" if args.ckpt_path else "model"] = source
     print(f"adapted ({args.strategy}, {what}, {args.steps} steps at lr {args.lr}) then " + format_result(result))
     print(f"written to {write_result(result, output)}")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import torch
 from lightning.pytorch.callbacks import BaseFinetuning
 
 # What "the decoder" is (the paper fine-tunes it with L_DT only): its blocks (its own causal
@@ -27,6 +28,7 @@ from lightning.pytorch.callbacks import BaseFinetuning
 DECODER = ("decoder_blocks", "decoder_norm", "action_head", "decoder_tokens")
 TARGETS = ("model", "episodes_max", "episodes_mean")  # what an adapted copy asks for (DecoderFinetuning)
 RETRIEVALS = ("nearest", "random")  # which training trajectories data sharing takes (DataSharing)
+TUNES = ("decoder", "text")  # what few-shot fine-tuning trains (FewShotFinetune)
 
 
 def check_rehearsal(value) -> float:
@@ -141,17 +143,25 @@ class FewShotFinetune(DecoderFinetuning):
     would take (the nearest descriptions, each read as the test task at its own return) to the test
     task's episodes: the paper's two adaptation methods at once. The fine-tuning set is then the
     episodes and the shared trajectories together, drawn as one task's data; 0 (the default) adds none.
+
+    ``tune="text"`` (not in the paper; prompt tuning) trains no weight at all: every parameter stays
+    frozen and one offset of the text tokens, ``TGDT.text_shift`` (L_max, W, from zeros), is learned
+    with the DT loss on the episodes, each read with its own return. The episodes then tell the frozen
+    decoder *which* task this is, in the space its training made it read; they cannot teach it the
+    episodes' quality, which the return-to-go carries. ``tune="decoder"`` (the default) is the paper's.
     """
 
     strategy = "few-shot"
 
     def __init__(self, task: int, episodes: int = 5, steps: int = 200, lr: float = 1e-4, warmup_steps: int = 0,
-                 quality: str | None = None, target: str = "model", rehearsal: float = 0.0, share: int = 0):
+                 quality: str | None = None, target: str = "model", rehearsal: float = 0.0, share: int = 0,
+                 tune: str = "decoder"):
         super().__init__(task, steps, lr, warmup_steps, target)
         if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
             raise ValueError(f"episodes must be a positive number of test-task trajectories, got {episodes!r}")
         self.n_episodes, self.quality, self.rehearsal = episodes, quality, check_rehearsal(rehearsal)
         self.share = check_share(share)
+        self.tune = check_tune(tune)
 
     def train_on(self, datamodule, episodes: list) -> None:
         if not self.rehearsal:
@@ -162,7 +172,14 @@ class FewShotFinetune(DecoderFinetuning):
 
     def freeze_before_training(self, pl_module) -> None:
         super().freeze_before_training(pl_module)
-        pl_module.finetuning.update(rehearsal=self.rehearsal, share=self.share)
+        pl_module.finetuning.update(rehearsal=self.rehearsal, share=self.share, tune=self.tune)
+        if self.tune == "text":
+            model = pl_module.model
+            self.freeze(pl_module, train_bn=False)  # the decoder too: nothing of the checkpoint moves
+            ref = model.action_head[0].weight
+            model.text_shift = torch.nn.Parameter(torch.zeros(pl_module.text_encoder.max_tokens, model.cfg.width,
+                                                              device=ref.device, dtype=ref.dtype))
+            pl_module.finetuning["trained"] = ["text_shift"]
 
     def episodes(self, datamodule, pl_module) -> list:
         picked = datamodule.few_shot_episodes(self.task, self.n_episodes, self.quality)
@@ -202,6 +219,13 @@ class DataSharing(DecoderFinetuning):
     def episodes(self, datamodule, pl_module) -> list:
         shared, self.chosen = shared_trajectories(datamodule, pl_module, self.task, self.k, self.retrieval, self.seed)
         return shared
+
+
+def check_tune(value) -> str:
+    """``value`` as FewShotFinetune's ``tune`` (one of :data:`TUNES`), or one line saying why not."""
+    if value not in TUNES:
+        raise ValueError(f"tune must be one of {', '.join(TUNES)}, got {value!r}")
+    return value
 
 
 def check_share(value) -> int:

@@ -25,6 +25,7 @@ def adapt(
     retrieval: str = "nearest",
     rehearsal: float = 0.0,
     share: int = 0,
+    tune: str = "decoder",
     data_root: str | None = None,
     progress: bool = False,
 ) -> dict:
@@ -50,11 +51,14 @@ def adapt(
             trajectories (0: the test task's episodes alone, the paper's); see FewShotFinetune.
         share: few-shot: training trajectories with the nearest descriptions added to the test task's
             episodes, as data sharing takes them (0: none, the paper's); see FewShotFinetune.
+        tune: few-shot: "decoder" (the paper's) or "text" (every weight frozen, an offset of the
+            test description's tokens learned: prompt tuning); see FewShotFinetune.
     """
     import lightning as L
     import torch
 
-    from tgdt.adaptation.callbacks import RETRIEVALS, DataSharing, FewShotFinetune, check_rehearsal, check_share, decoder_names
+    from tgdt.adaptation.callbacks import (RETRIEVALS, DataSharing, FewShotFinetune, check_rehearsal, check_share,
+                                           check_tune, decoder_names)
     from tgdt.data.datamodule import datamodule_from_context
     from tgdt.evaluation import aggregate
     from tgdt.model.checks import check_evaluation_options
@@ -70,6 +74,8 @@ def adapt(
         raise ValueError(f"rehearsal is a few-shot option (the training tasks' data beside the test task's), not {strategy!r}'s")
     if check_share(share) and strategy != "few-shot":
         raise ValueError(f"share is a few-shot option (shared training trajectories beside the test task's episodes), not {strategy!r}'s; data sharing alone is k")
+    if check_tune(tune) != "decoder" and strategy != "few-shot":
+        raise ValueError(f"tune is a few-shot option (what the test task's episodes train), not {strategy!r}'s")
     check_evaluation_options(tasks, eval_episodes, eval_seed)
     todo = module.zero_shot_tasks(tasks)
     n_eval = module.hparams.eval_episodes if eval_episodes is None else eval_episodes
@@ -77,8 +83,10 @@ def adapt(
     context = module.evaluation_context
     quality = quality or context.get("quality", "medium")
     settings = {"strategy": strategy, "steps": steps, "lr": lr, "batch_size": batch_size, "seed": seed,
-                "quality": quality, "target": target, "trained": decoder_names(module.model), "loss": "dt"}
-    settings.update({"k": k, "retrieval": retrieval} if strategy == "share" else {"episodes": episodes, "rehearsal": rehearsal, "share": share})
+                "quality": quality, "target": target, "loss": "dt",
+                "trained": ["text_shift"] if tune == "text" else decoder_names(module.model)}
+    settings.update({"k": k, "retrieval": retrieval} if strategy == "share" else {"episodes": episodes, "rehearsal": rehearsal, "share": share,
+                                                                   "tune": tune})
     if strategy == "share" and k == 0:  # plain zero-shot: nothing to fine-tune on
         result = module.zero_shot([t.task for t in todo], n_eval, first_seed, progress)
         result["adaptation"] = settings
@@ -91,7 +99,7 @@ def adapt(
     for j, task in enumerate(todo):
         callback = (DataSharing(task.task, k, steps, lr, target=target, retrieval=retrieval, seed=seed) if strategy == "share"
                     else FewShotFinetune(task.task, episodes, steps, lr, quality=quality, target=target, rehearsal=rehearsal,
-                                        share=share))
+                                        share=share, tune=tune))
         data = copy.copy(base)
         data.train_episodes = dict(base.train_episodes)  # the callback replaces the copy's, not base's
         # the pretrained weights are never changed in place; the frozen text encoder's cache (token

@@ -231,6 +231,10 @@ class TGDT(nn.Module):
         # one linear read away.
         self.text_summary = nn.Linear(w, w) if cfg.text_summary else None
         self.action_head = nn.Sequential(nn.Linear(w, cfg.act_dim), nn.Tanh())
+        # an adapted copy's learned offset of the text tokens (L_max, W), added to every text the
+        # cross-attention reads (tgdt.adaptation's FewShotFinetune(tune="text"): prompt tuning of the
+        # test description). None in every trained model: not a weight, not in its state dict.
+        self.register_parameter("text_shift", None)
         self.log_temperature = nn.Parameter(torch.tensor(cfg.init_temperature).log())
         self.apply(init_weights)
 
@@ -250,6 +254,8 @@ class TGDT(nn.Module):
     def text_memory(self, text: torch.Tensor, text_mask: torch.Tensor, index: torch.Tensor | None = None) -> TextMemory:
         """The cross-attention layers' keys and values of text tokens (U, L, W); sample j reads ``index[j]``."""
         index = torch.arange(len(text), device=text.device) if index is None else index
+        if self.text_shift is not None:  # an adapted copy's tuned text (FewShotFinetune(tune="text"))
+            text = text + self.text_shift[: text.shape[1]]
         summary = self.text_summary(text[:, 0]) if self.text_summary is not None else None  # (U, W)
         return TextMemory([cross.keys_values(text) for cross in self.cross], text_mask, index, summary=summary)
 
