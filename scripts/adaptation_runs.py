@@ -48,6 +48,9 @@ def main() -> None:
                    help="few-shot: what the episodes train (tgdt adapt --tune)")
     p.add_argument("--tag", default="", help="suffix of the JSON names (for comparing fine-tuning settings)")
     args = p.parse_args()
+    for name, off in (("rehearsal", 0.0), ("share", 0), ("tune", "decoder"), ("quality", None)):
+        if getattr(args, name) != off and not args.tag:  # its JSONs would take (and skip on) the default runs' names
+            raise SystemExit(f"--{name} {getattr(args, name)} needs a --tag to name its results apart from the default's")
 
     import torch
 

@@ -119,6 +119,11 @@ def test_few_shot_tune_text_learns_an_offset_of_the_text_alone_and_the_copy_read
         FewShotFinetune(task=2, tune="head")
     with pytest.raises(ValueError, match="tune is a few-shot option"):
         adapt(fresh, "share", [2], k=1, tune="text")
+    with pytest.raises(ValueError, match="use rehearsal=0"):
+        FewShotFinetune(task=2, tune="text", rehearsal=0.5)
+    result = adapt(fresh, "few-shot", [2], episodes=1, steps=1, lr=1e-2, eval_episodes=1, tune="text", data_root=str(tiny_vel))
+    assert result["adaptation"]["tune"] == "text" and result["adaptation"]["trained"] == ["text_shift"]
+    assert fresh.model.text_shift is None  # the pretrained module is never changed
 
 
 def test_data_sharing_trains_on_the_nearest_training_trajectories_described_as_the_test_task(pretrained, tiny_vel, monkeypatch):
@@ -226,6 +231,7 @@ def test_tgdt_adapt_command_writes_the_test_json_with_what_was_adapted(pretraine
     (["--strategy", "few-shot", "--share", "-2"], "--share must be >= 0 training trajectories, got -2"),
     (["--strategy", "share", "--share", "4"], "--share applies to --strategy few-shot only, not share"),
     (["--strategy", "share", "--tune", "text"], "--tune text applies to --strategy few-shot only, not share"),
+    (["--strategy", "few-shot", "--tune", "text", "--rehearsal", "0.5"], "--tune text learns one offset of every text"),
 ])
 def test_tgdt_adapt_refuses_bad_input_in_one_line(pretrained, tiny_vel, tmp_path, capsys, args, message):
     code = main(["adapt", "--ckpt_path", str(pretrained), "--steps", "1", "--eval-episodes", "1",

@@ -108,8 +108,8 @@ def _build_parser() -> argparse.ArgumentParser:
                        help="few-shot: also fine-tune on the training trajectories with the nearest descriptions, as "
                        "--strategy share takes them (0: none, the paper's)")
     adapt.add_argument("--tune", default="decoder", choices=("decoder", "text"),
-                       help="few-shot: what the episodes train: the decoder (the paper's), or an offset of the test "
-                       "description's tokens with every weight frozen (prompt tuning)")
+                       help="few-shot: what the episodes train: the decoder (the paper's), or one offset of the text "
+                       "tokens, which the copy adds to every text it reads, with every weight frozen (prompt tuning)")
     adapt.add_argument("--steps", type=int, default=200, help="fine-tuning optimiser steps per test task")
     adapt.add_argument("--lr", type=float, default=1e-4, help="fine-tuning AdamW learning rate (constant)")
     adapt.add_argument("--batch-size", type=int, default=16, help="segments per fine-tuning step")
@@ -324,6 +324,8 @@ def _run_adapt(args: argparse.Namespace) -> int:
     what += f"_share{args.share}" if args.share else ""
     if args.tune != "decoder" and args.strategy != "few-shot":
         raise ValueError(f"--tune {args.tune} applies to --strategy few-shot only, not {args.strategy}")
+    if args.tune == "text" and args.rehearsal:
+        raise ValueError(f"--tune text learns one offset of every text the copy reads: it takes no --rehearsal (got {args.rehearsal})")
     what += f"_tune-{args.tune}" if args.tune != "decoder" else ""
     output = Path(args.output) if args.output else default_output.with_name(f"{default_output.name}.adapt_{args.strategy}_{what}.json")
     if output.is_dir():

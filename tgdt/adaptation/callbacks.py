@@ -6,7 +6,8 @@
 Each callback, at setup: gives the data module the pretrained model's statistics (state
 normalisation, return-to-go scale, training-task statistics: the copy must see states as it was
 trained to), replaces its training episodes with the ones it chooses, freezes every parameter but
-the decoder's and switches the module to the DT loss at its own learning rate; training stops
+the decoder's (``FewShotFinetune(tune="text")``: every parameter, learning an offset of the text
+instead) and switches the module to the DT loss at its own learning rate; training stops
 after ``steps`` optimiser steps. The module is changed in place: give it a copy.
 """
 
@@ -162,6 +163,9 @@ class FewShotFinetune(DecoderFinetuning):
         self.n_episodes, self.quality, self.rehearsal = episodes, quality, check_rehearsal(rehearsal)
         self.share = check_share(share)
         self.tune = check_tune(tune)
+        if self.tune == "text" and self.rehearsal:
+            raise ValueError("tune='text' learns one offset of every text the copy reads; with rehearsal it would shift the "
+                             "training tasks' descriptions too: use rehearsal=0")
 
     def train_on(self, datamodule, episodes: list) -> None:
         if not self.rehearsal:

@@ -51,8 +51,9 @@ def adapt(
             trajectories (0: the test task's episodes alone, the paper's); see FewShotFinetune.
         share: few-shot: training trajectories with the nearest descriptions added to the test task's
             episodes, as data sharing takes them (0: none, the paper's); see FewShotFinetune.
-        tune: few-shot: "decoder" (the paper's) or "text" (every weight frozen, an offset of the
-            test description's tokens learned: prompt tuning); see FewShotFinetune.
+        tune: few-shot: "decoder" (the paper's) or "text" (every weight frozen, one offset of the
+            text tokens learned, which the copy adds to every text it reads: prompt tuning); see
+            FewShotFinetune.
     """
     import lightning as L
     import torch

@@ -231,9 +231,10 @@ class TGDT(nn.Module):
         # one linear read away.
         self.text_summary = nn.Linear(w, w) if cfg.text_summary else None
         self.action_head = nn.Sequential(nn.Linear(w, cfg.act_dim), nn.Tanh())
-        # an adapted copy's learned offset of the text tokens (L_max, W), added to every text the
-        # cross-attention reads (tgdt.adaptation's FewShotFinetune(tune="text"): prompt tuning of the
-        # test description). None in every trained model: not a weight, not in its state dict.
+        # an adapted copy's learned offset of the text tokens (L_max, W, one per token position), added
+        # to every text the cross-attention reads (tgdt.adaptation's FewShotFinetune(tune="text"): prompt
+        # tuning). None in every trained model, so not in a checkpoint's state dict; a prompt-tuned copy is
+        # evaluated where it was adapted (tgdt.adaptation.adapt), not saved.
         self.register_parameter("text_shift", None)
         self.log_temperature = nn.Parameter(torch.tensor(cfg.init_temperature).log())
         self.apply(init_weights)
