@@ -8,8 +8,9 @@
   (:meth:`~tgdt.data.datamodule.OfflineDataModule.few_shot_episodes`, the only door to test-task data).
 
 Both fine-tune the decoder alone with the DT loss (see :data:`DECODER` for what that is; few-shot's
-``tune="text"`` learns an offset of the text tokens instead, every weight frozen), on a copy: :func:`adapt` copies the pretrained model once per test task and evaluates each copy on its
-own task through the same batched evaluation as ``tgdt test``; ``tgdt adapt`` is its command.
+``tune="text"`` learns an offset of the text tokens instead, every weight frozen), on a copy:
+:func:`adapt` copies the pretrained model once per test task and evaluates each copy on its own task
+through the same batched evaluation as ``tgdt test``; ``tgdt adapt`` is its command.
 """
 
 from tgdt.adaptation.callbacks import DECODER, DataSharing, DecoderFinetuning, FewShotFinetune

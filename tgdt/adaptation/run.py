@@ -86,8 +86,8 @@ def adapt(
     settings = {"strategy": strategy, "steps": steps, "lr": lr, "batch_size": batch_size, "seed": seed,
                 "quality": quality, "target": target, "loss": "dt",
                 "trained": ["text_shift"] if tune == "text" else decoder_names(module.model)}
-    settings.update({"k": k, "retrieval": retrieval} if strategy == "share" else {"episodes": episodes, "rehearsal": rehearsal, "share": share,
-                                                                   "tune": tune})
+    settings.update({"k": k, "retrieval": retrieval} if strategy == "share"
+                    else {"episodes": episodes, "rehearsal": rehearsal, "share": share, "tune": tune})
     if strategy == "share" and k == 0:  # plain zero-shot: nothing to fine-tune on
         result = module.zero_shot([t.task for t in todo], n_eval, first_seed, progress)
         result["adaptation"] = settings
