@@ -109,7 +109,7 @@ def _fit_argv(tmp_path, *options):
         (["--model.lr=-1e-4"], "lr must be a positive number, got -0.0001"),  # argparse: -1e-4 alone looks like an option
         (["--model.weight_decay", "-1"], "weight_decay must be a number >= 0, got -1.0"),
         (["--model.warmup_steps", "-1"], "warmup_steps must be an integer >= 0, got -1"),
-        (["--model.lr_schedule", "linear"], "lr_schedule must be 'constant' or 'cosine', got 'linear'"),
+        (["--model.lr_schedule", "linear"], "lr_schedule must be 'constant', 'cosine' or 'dt_only_cosine', got 'linear'"),
         (["--model.min_lr_ratio", "1.5"], "min_lr_ratio must be a number in [0, 1], got 1.5"),
         (["--model.weight_tbm", "-1"], "weight_tbm must be a number >= 0, got -1.0"),
         (["--model.weight_dt", "-0.5"], "weight_dt must be a number >= 0, got -0.5"),

@@ -196,6 +196,37 @@ def test_cosine_schedule_reaches_the_floor_at_the_last_step(text_module):
     assert module.lr_schedulers().get_last_lr()[0] == pytest.approx(2e-4)  # after the last step: the floor
 
 
+def test_dt_only_cosine_stays_at_the_rate_until_the_dt_only_phase_then_decays_to_the_floor(text_module):
+    from tgdt.model.lightning import lr_factor
+
+    tail = [lr_factor(s, 4, "dt_only_cosine", 104, 0.1, 50) for s in (3, 53, 54, 79, 104, 200)]
+    assert tail[:3] == [1.0, 1.0, 1.0] and tail[3] == pytest.approx(0.55) and tail[4:] == [pytest.approx(0.1)] * 2
+    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, lr=1e-3, dt_only_steps=3,
+                        lr_schedule="dt_only_cosine", min_lr_ratio=0.2)
+    module.text_encoder = text_module.text_encoder
+    seen = []
+
+    class Watch(L.Callback):
+        def on_train_batch_start(self, trainer, *args):
+            seen.append(trainer.optimizers[0].param_groups[0]["lr"])
+
+    trainer = L.Trainer(max_steps=6, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, accelerator="cpu", callbacks=[Watch()])
+    trainer.fit(module, DataLoader(_stream(), batch_size=6))
+    assert seen[:4] == [pytest.approx(1e-3)] * 4  # steps 0-3: the full rate until the DT-only phase (steps 3-5)
+    assert seen[3] > seen[4] > seen[5] > 2e-4
+    assert module.lr_schedulers().get_last_lr()[0] == pytest.approx(2e-4)  # after the last step: the floor
+
+
+def test_dt_only_cosine_needs_a_dt_only_phase(text_module):
+    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, lr_schedule="dt_only_cosine")
+    module.text_encoder = text_module.text_encoder
+    trainer = L.Trainer(max_steps=10, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, accelerator="cpu")
+    with pytest.raises(ValueError, match=r"needs dt_only_steps in \[1, max_steps - warmup_steps\] \(9\), got 0"):
+        trainer.fit(module, DataLoader(_stream(), batch_size=6))
+
+
 def test_cosine_schedule_needs_more_steps_than_the_warm_up(text_module):
     module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=50, lr_schedule="cosine")
     module.text_encoder = text_module.text_encoder

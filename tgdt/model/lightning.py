@@ -146,8 +146,10 @@ class TGDTModule(
                 shares with the encoders (not in the paper; 0 trains as it does; conf/README.md has the
                 measured choice).
             lr, weight_decay, warmup_steps: AdamW and its linear warm-up (paper: 1e-4, 1e-4, 10k).
-            lr_schedule: after the warm-up, "constant" (the paper) or "cosine": a cosine decay to
-                ``min_lr_ratio * lr`` at the trainer's last step (nanoGPT's schedule).
+            lr_schedule: after the warm-up, "constant" (the paper), "cosine": a cosine decay to
+                ``min_lr_ratio * lr`` at the trainer's last step (nanoGPT's schedule), or "dt_only_cosine":
+                constant, then the same decay over the last ``dt_only_steps`` steps only, so that the
+                DT-only phase anneals the decoder instead of ending on a step of the full rate.
             eval_episodes: zero-shot episodes per test task in validation and test (paper: 50).
             eval_seed: seed of the evaluation environments' resets (episode i resets with seed + i).
             eval_max_envs: environments alive at once in an evaluation (None: every episode at once;

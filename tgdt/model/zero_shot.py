@@ -306,14 +306,18 @@ class ZeroShotModule(L.LightningModule):
         optimizer = torch.optim.AdamW(
             [{"params": decay, "weight_decay": hp.weight_decay}, {"params": no_decay, "weight_decay": 0.0}], lr=lr
         )
-        total = None
-        if kind == "cosine":
-            total = int(self.trainer.estimated_stepping_batches)
+        total, tail = None, int(hp.get("dt_only_steps", 0) or 0)
+        if kind in ("cosine", "dt_only_cosine"):
+            total = self.trainer.estimated_stepping_batches
             if total == float("inf") or total <= warmup:
-                raise ValueError(f"lr_schedule 'cosine' needs trainer.max_steps above warmup_steps ({hp.warmup_steps}), "
+                raise ValueError(f"lr_schedule '{kind}' needs trainer.max_steps above warmup_steps ({hp.warmup_steps}), "
                                  f"got {self.trainer.max_steps}")
+            total = int(total)
+        if kind == "dt_only_cosine" and not 0 < tail <= total - warmup:
+            raise ValueError(f"lr_schedule 'dt_only_cosine' decays over the DT-only phase: it needs dt_only_steps in "
+                             f"[1, max_steps - warmup_steps] ({total - warmup}), got {tail}")
         schedule = torch.optim.lr_scheduler.LambdaLR(
-            optimizer, lambda step: lr_factor(step, warmup, kind, total, hp.min_lr_ratio)
+            optimizer, lambda step: lr_factor(step, warmup, kind, total, hp.min_lr_ratio, tail)
         )
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 
@@ -335,15 +339,21 @@ def checkpoint_class(data: bytes, path) -> type[ZeroShotModule]:
     raise ValueError(f"{path}: names model class {name!r}, which is not a tgdt model")
 
 
-def lr_factor(step: int, warmup: int, schedule: str = "constant", total: int | None = None, min_ratio: float = 0.1) -> float:
-    """The learning rate at optimiser step ``step`` as a fraction of ``lr``: linear warm-up, then constant or cosine."""
+def lr_factor(step: int, warmup: int, schedule: str = "constant", total: int | None = None, min_ratio: float = 0.1,
+              tail: int = 0) -> float:
+    """The learning rate at optimiser step ``step`` as a fraction of ``lr``: linear warm-up, then constant, a cosine
+    from the warm-up's end to ``total`` ("cosine"), or constant with a cosine over the last ``tail`` steps
+    ("dt_only_cosine": the DT-only phase)."""
     import math
 
     if step < warmup:
         return (step + 1) / warmup
     if schedule == "constant":
         return 1.0
-    progress = min(1.0, (step - warmup) / max(1, total - warmup))
+    start = total - tail if schedule == "dt_only_cosine" else warmup
+    if step < start:
+        return 1.0
+    progress = min(1.0, (step - start) / max(1, total - start))
     return min_ratio + (1 - min_ratio) * 0.5 * (1 + math.cos(math.pi * progress))
 
 
