@@ -179,19 +179,25 @@ def test_learning_rate_warms_up_then_stays_or_decays_on_a_cosine():
     assert cosine[:2] == [1.0, 1.0] and cosine[2] == pytest.approx(0.55) and cosine[3:] == [pytest.approx(0.1)] * 2
 
 
-def test_cosine_schedule_reaches_the_floor_at_the_last_step(text_module):
-    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, lr=1e-3,
-                        lr_schedule="cosine", min_lr_ratio=0.2)
-    module.text_encoder = text_module.text_encoder
+def _rates_of_a_fit(module, max_steps: int) -> list[float]:
+    """The learning rate of each optimiser step of a short fit of ``module``."""
     seen = []
 
     class Watch(L.Callback):
         def on_train_batch_start(self, trainer, *args):
             seen.append(trainer.optimizers[0].param_groups[0]["lr"])
 
-    trainer = L.Trainer(max_steps=5, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+    trainer = L.Trainer(max_steps=max_steps, logger=False, enable_checkpointing=False, enable_progress_bar=False,
                         enable_model_summary=False, accelerator="cpu", callbacks=[Watch()])
     trainer.fit(module, DataLoader(_stream(), batch_size=6))
+    return seen
+
+
+def test_cosine_schedule_reaches_the_floor_at_the_last_step(text_module):
+    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, lr=1e-3,
+                        lr_schedule="cosine", min_lr_ratio=0.2)
+    module.text_encoder = text_module.text_encoder
+    seen = _rates_of_a_fit(module, max_steps=5)
     assert seen[:2] == [pytest.approx(1e-3)] * 2 and seen[-1] < seen[2] < seen[1]
     assert module.lr_schedulers().get_last_lr()[0] == pytest.approx(2e-4)  # after the last step: the floor
 
@@ -204,35 +210,24 @@ def test_dt_only_cosine_stays_at_the_rate_until_the_dt_only_phase_then_decays_to
     module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, lr=1e-3, dt_only_steps=3,
                         lr_schedule="dt_only_cosine", min_lr_ratio=0.2)
     module.text_encoder = text_module.text_encoder
-    seen = []
-
-    class Watch(L.Callback):
-        def on_train_batch_start(self, trainer, *args):
-            seen.append(trainer.optimizers[0].param_groups[0]["lr"])
-
-    trainer = L.Trainer(max_steps=6, logger=False, enable_checkpointing=False, enable_progress_bar=False,
-                        enable_model_summary=False, accelerator="cpu", callbacks=[Watch()])
-    trainer.fit(module, DataLoader(_stream(), batch_size=6))
+    seen = _rates_of_a_fit(module, max_steps=6)
     assert seen[:4] == [pytest.approx(1e-3)] * 4  # steps 0-3: the full rate until the DT-only phase (steps 3-5)
     assert seen[3] > seen[4] > seen[5] > 2e-4
     assert module.lr_schedulers().get_last_lr()[0] == pytest.approx(2e-4)  # after the last step: the floor
 
 
-def test_dt_only_cosine_needs_a_dt_only_phase(text_module):
-    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, lr_schedule="dt_only_cosine")
+@pytest.mark.parametrize("options, message", [
+    ({"warmup_steps": 50, "lr_schedule": "cosine"},
+     r"lr_schedule 'cosine' needs trainer.max_steps above warmup_steps \(50\), got 10"),
+    ({"warmup_steps": 1, "lr_schedule": "dt_only_cosine"},
+     r"lr_schedule 'dt_only_cosine' .* needs dt_only_steps in \[1, max_steps - warmup_steps\] \(9\), got 0"),
+])
+def test_a_decaying_schedule_refuses_a_fit_it_cannot_decay_over(text_module, options, message):
+    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, **options)
     module.text_encoder = text_module.text_encoder
     trainer = L.Trainer(max_steps=10, logger=False, enable_checkpointing=False, enable_progress_bar=False,
                         enable_model_summary=False, accelerator="cpu")
-    with pytest.raises(ValueError, match=r"needs dt_only_steps in \[1, max_steps - warmup_steps\] \(9\), got 0"):
-        trainer.fit(module, DataLoader(_stream(), batch_size=6))
-
-
-def test_cosine_schedule_needs_more_steps_than_the_warm_up(text_module):
-    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=50, lr_schedule="cosine")
-    module.text_encoder = text_module.text_encoder
-    trainer = L.Trainer(max_steps=10, logger=False, enable_checkpointing=False, enable_progress_bar=False,
-                        enable_model_summary=False, accelerator="cpu")
-    with pytest.raises(ValueError, match=r"lr_schedule 'cosine' needs trainer.max_steps above warmup_steps \(50\), got 10"):
+    with pytest.raises(ValueError, match=message):
         trainer.fit(module, DataLoader(_stream(), batch_size=6))
 
 
