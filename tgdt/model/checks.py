@@ -48,8 +48,10 @@ def check_options(options: dict) -> None:
     for name in ("weight_decay", "weight_tbc", "weight_tbm", "weight_dt"):
         if not (number(options[name]) and options[name] >= 0):
             fail(name, "a number >= 0")
-    if options["lr_schedule"] not in ("constant", "cosine", "dt_only_cosine"):
-        fail("lr_schedule", "'constant', 'cosine' or 'dt_only_cosine'")
+    from tgdt.model.zero_shot import LR_SCHEDULES
+
+    if options["lr_schedule"] not in LR_SCHEDULES:
+        fail("lr_schedule", ", ".join(f"'{k}'" for k in LR_SCHEDULES[:-1]) + f" or '{LR_SCHEDULES[-1]}'")
     if not (number(options["min_lr_ratio"]) and 0 <= options["min_lr_ratio"] <= 1):
         fail("min_lr_ratio", "a number in [0, 1]")
     if options["eval_max_envs"] is not None and not (integer(options["eval_max_envs"]) and options["eval_max_envs"] > 0):

@@ -306,8 +306,8 @@ class ZeroShotModule(L.LightningModule):
         optimizer = torch.optim.AdamW(
             [{"params": decay, "weight_decay": hp.weight_decay}, {"params": no_decay, "weight_decay": 0.0}], lr=lr
         )
-        total, tail = None, int(hp.get("dt_only_steps", 0) or 0)
-        if kind in ("cosine", "dt_only_cosine"):
+        total, tail = None, hp.get("dt_only_steps", 0)  # baselines have no DT-only phase
+        if kind != "constant":
             total = self.trainer.estimated_stepping_batches
             if total == float("inf") or total <= warmup:
                 raise ValueError(f"lr_schedule '{kind}' needs trainer.max_steps above warmup_steps ({hp.warmup_steps}), "
@@ -337,6 +337,10 @@ def checkpoint_class(data: bytes, path) -> type[ZeroShotModule]:
     if isinstance(found, type) and issubclass(found, ZeroShotModule):
         return found
     raise ValueError(f"{path}: names model class {name!r}, which is not a tgdt model")
+
+
+# the schedules after the warm-up that lr_factor knows (check_options refuses any other)
+LR_SCHEDULES = ("constant", "cosine", "dt_only_cosine")
 
 
 def lr_factor(step: int, warmup: int, schedule: str = "constant", total: int | None = None, min_ratio: float = 0.1,
