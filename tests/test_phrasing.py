@@ -117,3 +117,33 @@ def test_free_form_eval_scores_a_val_split_checkpoint_on_grammar_sentences_only(
     [run] = entry["seeds"].values()
     assert set(run["templated"]["per_task"]) == set(run["grammar"]["per_task"]) == {"4", "12"}
     assert "| tiny | 1 |" in out.with_suffix(".md").read_text()
+
+
+def test_free_form_retrieval_places_templated_texts_near_their_goal_and_scores_every_phrasing(tmp_path, monkeypatch):
+    """scripts/free_form_retrieval.py on the zoo's Cheetah-vel model: every test task's templated text and
+    held-out phrasings, matched in both spaces; the trained space puts the templated ones near their
+    goal (far nearer than a random training task); a benchmark without a numeric goal is refused."""
+    import json
+    import sys
+
+    import yaml
+
+    monkeypatch.syspath_prepend(str(REPO / "scripts"))
+    import free_form_retrieval
+
+    out = tmp_path / "retrieval.json"
+    monkeypatch.setattr(sys, "argv", ["free_form_retrieval.py", "--models", "cheetah_vel-medium", "--out", str(out)])
+    free_form_retrieval.main()
+    result = json.loads(out.read_text())["models"]["cheetah_vel-medium"]
+    held_out = yaml.safe_load((REPO / "tests" / "data" / "free_form.yaml").read_text())["cheetah_vel"]
+    rows = result["texts"]
+    assert sorted({r["task"] for r in rows}) == sorted(held_out)
+    assert len(rows) == sum(1 + len(v) for v in held_out.values())
+    error = result["mean_error"]
+    assert error["templated/trained"] < 0.25 * error["chance"]
+    first = next(r for r in rows if r["kind"] == "templated")
+    assert first["trained"]["error"] == pytest.approx(abs(first["trained"]["goal"] - first["goal"]))
+
+    monkeypatch.setattr(sys, "argv", ["free_form_retrieval.py", "--models", "cheetah_dir-medium", "--out", str(out)])
+    with pytest.raises(SystemExit, match="'cheetah_dir' has no numeric goal"):
+        free_form_retrieval.main()
