@@ -23,9 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import platform
-import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,6 +45,7 @@ def main() -> None:
     from tgdt.model.lightning import TGDTModule
     from tgdt.retrieval import text_features
     from tgdt.tasks import TaskStats, describe_trajectory
+    from tgdt.utils.io import write_text_atomic
 
     held_out = yaml.safe_load(HELD_OUT.read_text())
     out = {"machine": f"{platform.machine()}, CPU", "held_out": str(HELD_OUT.relative_to(ROOT)), "models": {}}
@@ -97,11 +96,7 @@ def main() -> None:
         out["models"][name] = {"benchmark": suite.name, "unit": unit, "mean_error": summary, "texts": rows}
         print(name, unit, {k: round(v, 3) for k, v in summary.items()}, flush=True)
 
-    path = Path(args.out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as f:
-        json.dump(out, f, indent=1)
-    os.replace(f.name, path)
+    write_text_atomic(args.out, json.dumps(out, indent=1))
 
 
 if __name__ == "__main__":
