@@ -14,8 +14,9 @@ are matched to the *training* task whose templated description is nearest, in tw
 The nearest training task's goal is compared with the text's: speed error (Cheetah-vel, m/s) or
 angle error (Ant-dir, degrees). It tells whether a text's goal is there to be read at all before the
 decoder reads it: a phrasing that retrieves a far goal in both spaces is one the text encoder does
-not place near its meaning. ``chance`` is the error of a training task drawn at random. No environment is stepped; seconds on a CPU. Writes
-``results/diagnostics/free_form_retrieval.json`` (atomically).
+not place near its meaning. ``chance`` is the error of a training task drawn at random. No environment
+is stepped; seconds on a CPU. Writes ``results/diagnostics/free_form_retrieval.json`` (atomically).
+The held-out phrasings cover the test tasks only, so a ``val_tasks`` checkpoint is refused.
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ def main() -> None:
         module = (TGDTModule.from_checkpoint(name) if name.endswith(".ckpt") else TGDTModule.from_pretrained(name))
         module.eval()
         suite = module.evaluation_suite()
+        if module.evaluation_context.get("val_tasks"):
+            raise SystemExit(f"{name}: trained with val_tasks; the held-out phrasings cover the test tasks only")
         if suite.name not in GOAL_ERRORS:
             raise SystemExit(f"{name}: benchmark {suite.name!r} has no numeric goal to compare; "
                              f"allowed: {', '.join(GOAL_ERRORS)}")

@@ -147,3 +147,23 @@ def test_free_form_retrieval_places_templated_texts_near_their_goal_and_scores_e
     monkeypatch.setattr(sys, "argv", ["free_form_retrieval.py", "--models", "cheetah_dir-medium", "--out", str(out)])
     with pytest.raises(SystemExit, match="'cheetah_dir' has no numeric goal"):
         free_form_retrieval.main()
+
+
+def test_free_form_retrieval_refuses_a_val_split_checkpoint(tiny_vel, tmp_path, monkeypatch):
+    """The held-out phrasings cover the test tasks: a val_tasks checkpoint gets one line, and nothing is written."""
+    import sys
+
+    from tgdt.cli import main
+
+    run = tmp_path / "run"
+    assert main(tiny_fit("cheetah_vel", tiny_vel, run, "--data.init_args.val_tasks", "[4,12]", "--trainer.max_steps", "2",
+                         "--trainer.check_val_every_n_epoch", "100")) == 0
+    [ckpt] = run.glob("**/last.ckpt")
+    monkeypatch.syspath_prepend(str(REPO / "scripts"))
+    import free_form_retrieval
+
+    out = tmp_path / "retrieval.json"
+    monkeypatch.setattr(sys, "argv", ["free_form_retrieval.py", "--models", str(ckpt), "--out", str(out)])
+    with pytest.raises(SystemExit, match="trained with val_tasks; the held-out phrasings cover the test tasks only"):
+        free_form_retrieval.main()
+    assert not out.exists()
