@@ -68,9 +68,7 @@ def main() -> None:
 
         @torch.no_grad()
         def minilm(texts: list[str]) -> torch.Tensor:
-            states, mask = module.text_encoder(texts)
-            m = mask.float().unsqueeze(-1)
-            return torch.nn.functional.normalize((states.float() * m).sum(1) / m.sum(1), dim=-1)
+            return module.text_encoder.sentence_embeddings(texts).float()
 
         spaces = {"trained": lambda texts: text_features(module, texts), "minilm": minilm}
         bank = {s: f(train_texts) for s, f in spaces.items()}

@@ -89,10 +89,7 @@ class LanguageBCModule(ZeroShotModule):
 
     def sentence_embeddings(self, texts: list[str]) -> torch.Tensor:
         """(N, D) mean-pooled, unit-norm token states of the frozen text encoder, one row per text."""
-        states, mask, (index,) = self.text_encoder.unique(list(texts))
-        mask = mask.to(states.dtype)[..., None]
-        pooled = (states * mask).sum(1) / mask.sum(1).clamp(min=1)  # (U, D)
-        return torch.nn.functional.normalize(pooled, dim=-1)[index].to(self.device)
+        return self.text_encoder.sentence_embeddings(texts).to(self.device)
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
         text = self.sentence_embeddings(batch["description"])

@@ -220,6 +220,13 @@ class PretrainedTextEncoder(nn.Module):
         states, mask = self(distinct)
         return states, mask, [torch.tensor([position[t] for t in group], device=states.device) for group in groups]
 
+    def sentence_embeddings(self, texts: list[str]) -> torch.Tensor:
+        """(N, D) mean-pooled, unit-norm token states, one row per text (sentence-transformers' embedding)."""
+        states, mask, (index,) = self.unique(list(texts))
+        mask = mask.to(states.dtype)[..., None]
+        pooled = (states * mask).sum(1) / mask.sum(1).clamp(min=1)  # (U, D)
+        return torch.nn.functional.normalize(pooled, dim=-1)[index]
+
     def _encode(self, texts: list[str]) -> tuple[torch.Tensor, torch.Tensor]:
         device = next(self.model.parameters()).device
         if self.digits:
