@@ -206,3 +206,125 @@ def test_seeds_that_finish_after_publishing_update_the_card_and_never_the_weight
     assert json.loads((zoo_copy / "registry.json").read_text())["models"]["cheetah_dir-expert"] == before
     refused = seeds_only("--seed", "1")  # seed 1 is not the published checkpoint
     assert refused.returncode != 0 and "not the runs it came from" in refused.stderr
+
+
+# ---- sharded weights (a zoo file stays under the repository's limit for one file) ------------------
+@pytest.fixture(scope="module")
+def sharded(tiny_vel_ckpt, tmp_path_factory):
+    out = tmp_path_factory.mktemp("sharded")
+    TGDTModule.from_checkpoint(tiny_vel_ckpt).save_pretrained(out, max_shard_size=20_000)
+    return out
+
+
+def test_weights_over_the_shard_size_are_split_and_load_as_one_file(folder, sharded):
+    from tgdt.model import hub
+
+    files = hub.weight_files(sharded)
+    assert files[0] == hub.INDEX and len(files) >= 3 and not (sharded / hub.WEIGHTS).exists()
+    for f in files[1:]:  # a shard holds at most the size asked, unless one tensor alone is larger
+        part = load_file(sharded / f)
+        assert len(part) == 1 or sum(t.numel() * t.element_size() for t in part.values()) <= 20_000
+    whole, parts = load_file(folder / hub.WEIGHTS), hub.read_weights(sharded)
+    assert sorted(whole) == sorted(parts) and all(torch.equal(whole[k], parts[k]) for k in whole)
+    a = TGDTModule.from_pretrained(str(folder)).zero_shot([2], episodes=2)["tasks"]["2"]["returns"]
+    assert TGDTModule.from_pretrained(str(sharded)).zero_shot([2], episodes=2)["tasks"]["2"]["returns"] == a
+
+
+@pytest.mark.parametrize("damage, message", [
+    ("lose_shard", "not a readable safetensors file"), ("move_tensor", "does not match model.safetensors.index.json"),
+    ("garbage_index", "not a readable safetensors index"), ("escape", "is not a .safetensors file name"),
+    ("drop", "missing"),
+])
+def test_a_broken_sharded_folder_is_one_clear_line(sharded, tmp_path, damage, message):
+    from tgdt.model import hub
+
+    bad = tmp_path / "bad"
+    shutil.copytree(sharded, bad)
+    index = json.loads((bad / hub.INDEX).read_text())
+    first, second = hub.weight_files(bad)[1:3]
+    if damage == "lose_shard":
+        (bad / second).unlink()
+    elif damage == "move_tensor":  # the index says a tensor of the second shard is in the first
+        name = next(k for k, f in index["weight_map"].items() if f == second)
+        index["weight_map"][name] = first
+    elif damage == "escape":
+        index["weight_map"][next(iter(index["weight_map"]))] = "../model.safetensors"
+    elif damage == "drop":  # a tensor gone from the index and its shard alike
+        name = next(k for k, f in index["weight_map"].items() if f == second)
+        del index["weight_map"][name]
+        part = load_file(bad / second)
+        part.pop(name)
+        save_file(part, bad / second)
+    if damage == "garbage_index":
+        (bad / hub.INDEX).write_text("{not json")
+    else:
+        (bad / hub.INDEX).write_text(json.dumps(index))
+    with pytest.raises(ValueError, match=re.escape(message)):
+        TGDTModule.from_pretrained(str(bad))
+
+
+def test_a_sharded_model_comes_from_the_hub_by_zoo_name_and_by_repo_id(sharded, tmp_path, monkeypatch, hub):  # noqa: F811
+    from huggingface_hub import constants
+
+    from tgdt.model import hub as tgdt_hub
+
+    files = ["config.json", *tgdt_hub.weight_files(sharded), "README.md"]
+    root = tmp_path / "zoo"
+    root.mkdir()
+    entry = {"folder": f"tgdt/{NAME}", "files": {f: hashlib.sha256((sharded / f).read_bytes()).hexdigest() for f in files}}
+    (root / "registry.json").write_text(json.dumps({"files": {}, "datasets": {}, "models": {NAME: entry}}))
+    monkeypatch.setenv("TGDT_ZOO", str(root))
+    monkeypatch.setattr(constants, "HF_HUB_CACHE", str(tmp_path / "hf" / "hub"))
+    monkeypatch.setattr(constants, "HF_HUB_OFFLINE", False)
+    monkeypatch.setenv("HF_ENDPOINT", hub["url"])
+    monkeypatch.setenv("TGDT_HUB_REPO", "tgdt/zoo-sharded")
+    for f in files:
+        hub["files"][f"tgdt/{NAME}/{f}"] = (sharded / f).read_bytes()
+    fetched = zoo.resolve_model(NAME)
+    assert sorted(p.name for p in fetched.iterdir()) == sorted(files)
+    expected = tgdt_hub.read_weights(sharded)
+    by_name = tgdt_hub.inference_state_dict(TGDTModule.from_pretrained(NAME))
+    assert all(torch.equal(by_name[k], expected[k]) for k in expected)
+    # a Hub repo of its own (save_pretrained(..., push_to_hub=True)): the index, then the shards it names
+    hub["files"].clear()
+    for f in files:
+        hub["files"][f] = (sharded / f).read_bytes()
+    monkeypatch.setattr(constants, "ENDPOINT", hub["url"])
+    monkeypatch.setattr(constants, "HUGGINGFACE_CO_URL_TEMPLATE", hub["url"] + "/{repo_id}/resolve/{revision}/{filename}")
+    by_id = tgdt_hub.inference_state_dict(TGDTModule.from_pretrained("someone/tgdt-sharded"))
+    assert all(torch.equal(by_id[k], expected[k]) for k in expected)
+
+
+def test_publishing_shards_the_weights_and_swaps_the_folder_whole(tiny_vel_ckpt, tmp_path, monkeypatch):
+    """``publish_model.py``: over the zoo's file limit the weights go in shards, all registered; no partial folder stays."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import publish_model
+
+    from tgdt.model import hub as tgdt_hub
+
+    runs = tmp_path / "runs" / "cheetah_vel" / "full"
+    (runs / "seed0" / "version_0" / "checkpoints").mkdir(parents=True)
+    shutil.copy(tiny_vel_ckpt, runs / "seed0" / "version_0" / "checkpoints" / "last.ckpt")
+    root = tmp_path / "zoo"
+    (root / "tgdt" / "cheetah_vel-expert").mkdir(parents=True)
+    (root / "tgdt" / "cheetah_vel-expert" / "model.safetensors").write_bytes(b"an older single-file model")
+    (root / "registry.json").write_text(json.dumps({"files": {}, "datasets": {"cheetah": {}}, "models": {}}))
+    figures = {"episodes_per_task": 2, "eval_seed": 0, "seeds": [0], "published_seed": 0, "mean": -1.0, "std": 0.0,
+               "published_seed_mean": -1.0, "per_task": {"2": {"mean": -1.0, "std": 0.0, "published_seed": -1.0,
+                                                                "published_seed_episode_std": 0.0}}}
+    monkeypatch.setattr(publish_model, "seed_figures", lambda *a: figures)  # the figures are not what is tested
+    monkeypatch.setattr(zoo, "registry_version", lambda family: "test")
+    monkeypatch.setattr(zoo, "MAX_FILE_BYTES", 20_000)
+    publish_model.publish(runs, 0, root)
+    folder = root / "tgdt" / "cheetah_vel-expert"
+    entry = json.loads((root / "registry.json").read_text())["models"]["cheetah_vel-expert"]
+    shards = tgdt_hub.weight_files(folder)
+    assert shards[0] == tgdt_hub.INDEX and len(shards) >= 3
+    assert sorted(entry["files"]) == sorted(["config.json", "README.md", *shards])
+    assert sorted(p.name for p in folder.iterdir()) == sorted(entry["files"])  # the older model.safetensors is gone
+    assert all(entry["files"][f] == hashlib.sha256((folder / f).read_bytes()).hexdigest() for f in entry["files"])
+    assert sorted(p.name for p in (root / "tgdt").iterdir()) == ["cheetah_vel-expert"]  # no staging folder left
+    assert f"`{tgdt_hub.INDEX}` and the {len(shards) - 1} shards" in (folder / "README.md").read_text()

@@ -3,8 +3,8 @@
 ``zoo/registry.json`` names every published file with its sha256 and how it was made: the
 behaviour policies that regenerate the offline datasets (``files``; for each family which of them
 make each dataset quality, ``datasets``) and the pretrained TG-DT models (``models``: one folder
-``<benchmark>-<quality>`` of config.json, model.safetensors and a README.md model card each; see
-:mod:`tgdt.model.hub`). A file is looked for in the zoo folder (``$TGDT_ZOO``, else the ``zoo/``
+``<benchmark>-<quality>`` of config.json, model.safetensors (or its shards and their index) and a
+README.md model card each; see :mod:`tgdt.model.hub`). A file is looked for in the zoo folder (``$TGDT_ZOO``, else the ``zoo/``
 beside this package in a checkout); if absent it comes from ``huggingface_hub``'s download path,
 which reads the local Hugging Face cache first and the Hub repo ``$TGDT_HUB_REPO`` only when it must
 (``HF_HUB_OFFLINE=1``: never). Either way its sha256 is checked before use.
@@ -19,6 +19,7 @@ import os
 from pathlib import Path
 
 REGISTRY_FILE = "registry.json"
+MAX_FILE_BYTES = 7 * 2**20  # a zoo model's weights are sharded to files of at most this (the repository takes 8 MiB a file)
 DEFAULT_HUB_REPO = "tgdt/zoo"  # where published files would live; override with $TGDT_HUB_REPO
 
 

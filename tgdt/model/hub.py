@@ -10,7 +10,9 @@ What :class:`~tgdt.model.lightning.TGDTModule` writes through ``huggingface_hub`
   the encoders and the decoder are stored under their first name). Not stored: the momentum encoders
   and the queues (training state; a loaded model's momentum copy starts equal to its encoders),
   the optimiser, and a frozen text encoder's weights (they ship with its package and are checked
-  against config.json's sha256 on load).
+  against config.json's sha256 on load). Saved with ``max_shard_size``, weights over that size are
+  split, as the Hub's sharded checkpoints are (``huggingface_hub.save_torch_state_dict``):
+  ``model-00001-of-0000N.safetensors`` ... and ``model.safetensors.index.json`` naming each tensor's file.
 
 Loading is strict: any weight the file lacks (other than the aliases of a stored one) or holds
 beyond the model is an error. Nothing is unpickled.
@@ -24,6 +26,7 @@ from pathlib import Path
 import torch
 
 WEIGHTS = "model.safetensors"
+INDEX = "model.safetensors.index.json"  # a sharded checkpoint: {"weight_map": {tensor: shard file}}
 CONFIG = "config.json"
 TRAINING_STATE = ("model.encoders_m.", "model.text_queue", "model.behaviour_queue", "model.id_queue", "model.queue_ptr")
 FROZEN_TEXT = "text_encoder.model."
@@ -52,18 +55,71 @@ def hub_config(module) -> dict:
             "text_encoder_identity": module.text_encoder.identity(), "tgdt_version": __version__}
 
 
-def save(module, folder: Path) -> None:
-    from safetensors.torch import save_file
+def save(module, folder: Path, max_shard_size: int | str = "5GB") -> None:
+    """The weights as ``model.safetensors``, or as shards of at most ``max_shard_size`` and their index."""
+    from huggingface_hub import save_torch_state_dict
 
+    save_torch_state_dict(inference_state_dict(module), Path(folder), max_shard_size=max_shard_size,
+                          metadata={"format": "pt", "library": "tgdt"})
+
+
+def weight_files(folder: Path) -> list[str]:
+    """The names of ``folder``'s weight files: ``model.safetensors``, or the index and the shards it names."""
     folder = Path(folder)
-    save_file(inference_state_dict(module), str(folder / WEIGHTS), metadata={"format": "pt", "library": "tgdt"})
+    if not (folder / INDEX).exists():
+        return [WEIGHTS]
+    return [INDEX, *_shards(folder / INDEX)]
 
 
-def load(cls, folder: Path, map_location: str = "cpu", **init_kwargs):
-    """A module built from ``folder``'s config.json and loaded strictly from its model.safetensors."""
+def _shards(index: Path) -> list[str]:
+    return sorted(set(_weight_map(index).values()))
+
+
+def _weight_map(index: Path) -> dict[str, str]:
+    """The index's {tensor: shard file}, each file a .safetensors name in the index's own folder."""
+    try:
+        weight_map = dict(json.loads(Path(index).read_text())["weight_map"])
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+        raise ValueError(f"{index}: not a readable safetensors index ({err!r})") from err
+    bad = [f for f in weight_map.values() if not isinstance(f, str) or Path(f).name != f or not f.endswith(".safetensors")]
+    if bad:
+        raise ValueError(f"{index}: shard {bad[0]!r} is not a .safetensors file name in its folder")
+    return weight_map
+
+
+def read_weights(folder: Path, map_location: str = "cpu") -> dict[str, torch.Tensor]:
+    """Every stored tensor of ``folder``, from ``model.safetensors`` or from the shards its index names.
+
+    Each shard must hold exactly the tensors the index assigns it; otherwise, or when a file is
+    missing or unreadable, one ``ValueError`` names the file.
+    """
     from safetensors import SafetensorError
     from safetensors.torch import load_file
 
+    folder = Path(folder)
+    if not (folder / INDEX).exists():
+        try:
+            return load_file(str(folder / WEIGHTS), device=str(map_location))
+        except (OSError, SafetensorError) as err:
+            raise ValueError(f"{folder}/{WEIGHTS}: not a readable safetensors file ({err})") from err
+    weight_map = _weight_map(folder / INDEX)
+    weights: dict[str, torch.Tensor] = {}
+    for shard in sorted(set(weight_map.values())):
+        try:
+            part = load_file(str(folder / shard), device=str(map_location))
+        except (OSError, SafetensorError) as err:
+            raise ValueError(f"{folder}/{shard}: not a readable safetensors file ({err})") from err
+        assigned = {name for name, file in weight_map.items() if file == shard}
+        if set(part) != assigned:
+            odd = sorted(set(part) ^ assigned)
+            raise ValueError(f"{folder}/{shard} does not match {INDEX}: {odd[0]} is "
+                             f"{'in the shard only' if odd[0] in part else 'missing from the shard'}")
+        weights.update(part)
+    return weights
+
+
+def load(cls, folder: Path, map_location: str = "cpu", **init_kwargs):
+    """A module built from ``folder``'s config.json and loaded strictly from its weights (one file or shards)."""
     folder = Path(folder)
     try:
         config = json.loads((folder / CONFIG).read_text())
@@ -76,10 +132,8 @@ def load(cls, folder: Path, map_location: str = "cpu", **init_kwargs):
     mine = module.text_encoder.identity()
     if module.text_encoder.frozen and config["text_encoder_identity"]["weights_sha256"] != mine["weights_sha256"]:
         raise ValueError(f"{folder}: trained with text encoder {config['text_encoder_identity']}, but {mine} is installed")
-    try:
-        weights = load_file(str(folder / WEIGHTS), device=str(map_location))
-    except (OSError, SafetensorError) as err:
-        raise ValueError(f"{folder}/{WEIGHTS}: not a readable safetensors file ({err})") from err
+    weights = read_weights(folder, map_location)
+    source = f"{folder}/{weight_files(folder)[0]}"
     expected = module.state_dict()
     unexpected = sorted(set(weights) - set(expected))
     aliases = _aliases(module)
@@ -89,10 +143,10 @@ def load(cls, folder: Path, map_location: str = "cpu", **init_kwargs):
     if missing or unexpected:
         detail = (f"missing {missing[:3]}{'...' if len(missing) > 3 else ''}" if missing else "") + \
                  (f" unexpected {unexpected[:3]}{'...' if len(unexpected) > 3 else ''}" if unexpected else "")
-        raise ValueError(f"{folder}/{WEIGHTS} does not fit this tgdt model: {detail.strip()}")
+        raise ValueError(f"{source} does not fit this tgdt model: {detail.strip()}")
     shapes = [k for k, v in weights.items() if v.shape != expected[k].shape]
     if shapes:
-        raise ValueError(f"{folder}/{WEIGHTS} does not fit this tgdt model: {shapes[0]} is {tuple(weights[shapes[0]].shape)}, "
+        raise ValueError(f"{source} does not fit this tgdt model: {shapes[0]} is {tuple(weights[shapes[0]].shape)}, "
                          f"the model's {tuple(expected[shapes[0]].shape)}")
     module.load_state_dict(weights, strict=False)
     module.model.encoders_m.load_state_dict(module.model.encoders.state_dict())  # the momentum copy starts equal

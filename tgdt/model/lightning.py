@@ -286,16 +286,23 @@ class TGDTModule(
         return TGDTPolicy(self, texts, target_returns)
 
     # ---- pretrained folders (tgdt.model.hub): config.json + model.safetensors + README.md ----
-    def save_pretrained(self, save_directory, **kwargs):
-        """Write a pretrained folder (see :mod:`tgdt.model.hub`); ``push_to_hub=True, repo_id=...`` also uploads it."""
+    def save_pretrained(self, save_directory, *, max_shard_size: int | str = "5GB", **kwargs):
+        """Write a pretrained folder (see :mod:`tgdt.model.hub`); ``push_to_hub=True, repo_id=...`` also uploads it.
+
+        Weights over ``max_shard_size`` (bytes, or "7MB") are written as shards and an index.
+        """
         from tgdt.model import hub
 
-        return super().save_pretrained(save_directory, config=hub.hub_config(self), **kwargs)
+        self._max_shard_size = max_shard_size  # read by _save_pretrained, which the mixin calls
+        try:
+            return super().save_pretrained(save_directory, config=hub.hub_config(self), **kwargs)
+        finally:
+            del self._max_shard_size
 
     def _save_pretrained(self, save_directory: Path) -> None:
         from tgdt.model import hub
 
-        hub.save(self, save_directory)
+        hub.save(self, save_directory, max_shard_size=getattr(self, "_max_shard_size", "5GB"))
 
     @classmethod
     def from_pretrained(cls, name_or_path, **kwargs) -> TGDTModule:
@@ -319,8 +326,18 @@ class TGDTModule(
         folder = Path(model_id)
         if not folder.is_dir():  # a Hub repo id: config.json came with the mixin; the weights now
             from huggingface_hub import hf_hub_download
+            from huggingface_hub.errors import EntryNotFoundError
 
-            folder = Path(hf_hub_download(model_id, hub.WEIGHTS, revision=revision, cache_dir=cache_dir,
-                                          force_download=force_download, token=token,
-                                          local_files_only=local_files_only)).parent
+            def download(filename: str) -> Path:
+                return Path(hf_hub_download(model_id, filename, revision=revision, cache_dir=cache_dir,
+                                            force_download=force_download, token=token,
+                                            local_files_only=local_files_only))
+
+            try:  # a sharded checkpoint: the index, then every shard it names
+                index = download(hub.INDEX)
+                for shard in hub.weight_files(index.parent)[1:]:
+                    download(shard)
+                folder = index.parent
+            except EntryNotFoundError:  # one file
+                folder = download(hub.WEIGHTS).parent
         return hub.load(cls, folder, check_device(map_location), **model_kwargs)
