@@ -11,7 +11,7 @@ data:
     segments_per_trajectory: 2
     steps_per_epoch: 400       # a zero-shot evaluation every 400 steps, so that the last is at max_steps
 model:
-  width: 128
+  width: 256                 # paper 128; chosen on ML45's val_tasks split (conf/README.md)
   layers: 3
   heads: 1
   dropout: 0.1

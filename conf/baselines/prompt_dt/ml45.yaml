@@ -12,7 +12,7 @@ data:
 model:
   class_path: tgdt.baselines.prompt_dt.PromptDTModule
   init_args:
-    width: 128
+    width: 256
     layers: 3
     heads: 1
     dropout: 0.1
