@@ -4,8 +4,8 @@
 behaviour policies that regenerate the offline datasets (``files``; for each family which of them
 make each dataset quality, ``datasets``) and the pretrained TG-DT models (``models``: one folder
 ``<benchmark>-<quality>`` of config.json, model.safetensors (or its shards and their index) and a
-README.md model card each; see :mod:`tgdt.model.hub`). A file is looked for in the zoo folder (``$TGDT_ZOO``, else the ``zoo/``
-beside this package in a checkout); if absent it comes from ``huggingface_hub``'s download path,
+README.md model card each; see :mod:`tgdt.model.hub`). A file is looked for in the zoo folder
+(``$TGDT_ZOO``, else the ``zoo/`` beside this package in a checkout); if absent it comes from ``huggingface_hub``'s download path,
 which reads the local Hugging Face cache first and the Hub repo ``$TGDT_HUB_REPO`` only when it must
 (``HF_HUB_OFFLINE=1``: never). Either way its sha256 is checked before use.
 """

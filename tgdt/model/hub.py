@@ -28,6 +28,7 @@ import torch
 WEIGHTS = "model.safetensors"
 INDEX = "model.safetensors.index.json"  # a sharded checkpoint: {"weight_map": {tensor: shard file}}
 CONFIG = "config.json"
+MAX_SHARD_SIZE = "5GB"  # huggingface_hub's default: below it the weights are one model.safetensors
 TRAINING_STATE = ("model.encoders_m.", "model.text_queue", "model.behaviour_queue", "model.id_queue", "model.queue_ptr")
 FROZEN_TEXT = "text_encoder.model."
 
@@ -55,7 +56,7 @@ def hub_config(module) -> dict:
             "text_encoder_identity": module.text_encoder.identity(), "tgdt_version": __version__}
 
 
-def save(module, folder: Path, max_shard_size: int | str = "5GB") -> None:
+def save(module, folder: Path, max_shard_size: int | str = MAX_SHARD_SIZE) -> None:
     """The weights as ``model.safetensors``, or as shards of at most ``max_shard_size`` and their index."""
     from huggingface_hub import save_torch_state_dict
 
@@ -133,7 +134,7 @@ def load(cls, folder: Path, map_location: str = "cpu", **init_kwargs):
     if module.text_encoder.frozen and config["text_encoder_identity"]["weights_sha256"] != mine["weights_sha256"]:
         raise ValueError(f"{folder}: trained with text encoder {config['text_encoder_identity']}, but {mine} is installed")
     weights = read_weights(folder, map_location)
-    source = f"{folder}/{weight_files(folder)[0]}"
+    source = folder / (INDEX if (folder / INDEX).exists() else WEIGHTS)
     expected = module.state_dict()
     unexpected = sorted(set(weights) - set(expected))
     aliases = _aliases(module)

@@ -29,6 +29,7 @@ import torch
 from huggingface_hub import PyTorchModelHubMixin
 from torchmetrics import MeanMetric
 
+from tgdt.model import hub
 from tgdt.model.checks import check_device, check_options, text_cache_dir
 from tgdt.model.text_encoder import DEFAULT_TEXT_ENCODER, PretrainedTextEncoder
 from tgdt.model.tgdt import TBM_PAIR_TYPES, TGDT, TGDTConfig
@@ -286,13 +287,13 @@ class TGDTModule(
         return TGDTPolicy(self, texts, target_returns)
 
     # ---- pretrained folders (tgdt.model.hub): config.json + model.safetensors + README.md ----
-    def save_pretrained(self, save_directory, *, max_shard_size: int | str = "5GB", **kwargs):
+    _max_shard_size: int | str = hub.MAX_SHARD_SIZE  # what _save_pretrained shards at; save_pretrained sets it per call
+
+    def save_pretrained(self, save_directory, *, max_shard_size: int | str = hub.MAX_SHARD_SIZE, **kwargs):
         """Write a pretrained folder (see :mod:`tgdt.model.hub`); ``push_to_hub=True, repo_id=...`` also uploads it.
 
         Weights over ``max_shard_size`` (bytes, or "7MB") are written as shards and an index.
         """
-        from tgdt.model import hub
-
         self._max_shard_size = max_shard_size  # read by _save_pretrained, which the mixin calls
         try:
             return super().save_pretrained(save_directory, config=hub.hub_config(self), **kwargs)
@@ -300,9 +301,7 @@ class TGDTModule(
             del self._max_shard_size
 
     def _save_pretrained(self, save_directory: Path) -> None:
-        from tgdt.model import hub
-
-        hub.save(self, save_directory, max_shard_size=getattr(self, "_max_shard_size", "5GB"))
+        hub.save(self, save_directory, max_shard_size=self._max_shard_size)
 
     @classmethod
     def from_pretrained(cls, name_or_path, **kwargs) -> TGDTModule:
@@ -321,8 +320,6 @@ class TGDTModule(
     def _from_pretrained(cls, *, model_id, revision=None, cache_dir=None, force_download=False, local_files_only=False,
                          token=None, map_location="cpu", strict=True, **model_kwargs) -> TGDTModule:
         # ``strict`` is the mixin's; tgdt always loads strictly (tgdt.model.hub.load)
-        from tgdt.model import hub
-
         folder = Path(model_id)
         if not folder.is_dir():  # a Hub repo id: config.json came with the mixin; the weights now
             from huggingface_hub import hf_hub_download
