@@ -16,8 +16,10 @@ and ``results/free_form.md``.
 
 A tuning checkpoint (trained with ``data.val_tasks``) is evaluated on its held-out *training* tasks,
 which the held-out phrasing set does not cover (it is kept for the test tasks, for reporting only):
-there, ``--grammar`` sentences stand in for free-form text, and the results go to ``--out``
-(e.g. results/tuning/free_form_<name>.json) under ``--name``, never into results/free_form.*:
+there, the validation phrasings of ``tgdt/tasks/val_phrasings.yaml`` (written apart from the grammar
+and from the held-out set, for the ``val_tasks`` splits of conf/README.md) take the held-out set's
+place where they cover the split's tasks, ``--grammar`` sentences beside them, and the results go to
+``--out`` (e.g. results/tuning/free_form_<name>.json) under ``--name``, never into results/free_form.*:
 
     python scripts/free_form_eval.py --runs runs/tuning/variety0.5/cheetah_vel --grammar --name variety0.5 \
         --out results/tuning/free_form_variety0.5.json --text_off none
@@ -36,6 +38,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 HELD_OUT = ROOT / "tests" / "data" / "free_form.yaml"
+VALIDATION = ROOT / "tgdt" / "tasks" / "val_phrasings.yaml"  # the val_tasks splits' own free-form set
 
 
 def main() -> None:
@@ -60,6 +63,7 @@ def main() -> None:
     runs = Path(args.runs)
     benchmark = runs.name
     held = OmegaConf.to_container(OmegaConf.load(HELD_OUT))[benchmark]
+    validation = OmegaConf.to_container(OmegaConf.load(VALIDATION)).get(benchmark, {})
     off_root = None if args.text_off == "none" else Path(args.text_off) if args.text_off else runs / "text_off"
     seeds, varieties, val_split = {}, set(), False
     for seed_dir in sorted((runs / "full").glob("seed*")):
@@ -69,17 +73,21 @@ def main() -> None:
         module = load_with_config_target(ckpts[-1])
         config = OmegaConf.load(ckpts[-1].parents[1] / "config.yaml")
         varieties.add(float(OmegaConf.select(config, "data.init_args.text_variety", default=0.0) or 0.0))
+        grammar_name = OmegaConf.select(config, "data.init_args.text_grammar", default="v1") or "v1"
         suite, templated = module.evaluation_suite(), module.zero_shot_tasks()
         val_split = bool(module.evaluation_context.get("val_tasks"))
-        if val_split and (not args.grammar or args.out == p.get_default("out") or args.readme):
+        if val_split and (args.out == p.get_default("out") or args.readme):
             sys.exit(f"{ckpts[-1]} was trained with val_tasks: the held-out phrasings cover test tasks only; evaluate "
-                     "its val tasks with --grammar into a tuning file (--out results/tuning/..., no --readme)")
+                     "its val tasks (validation phrasings, --grammar) into a tuning file (--out results/tuning/..., no --readme)")
         base = module.zero_shot(episodes=args.episodes)
-        free = None if val_split else _phrased(module, suite, templated, {t.task: held[t.task] for t in templated},
-                                               args.episodes)
+        phrasings = validation if val_split else held  # the test tasks' held-out set is never read for a split
+        free = None
+        if all(t.task in phrasings for t in templated):
+            free = _phrased(module, suite, templated, {t.task: phrasings[t.task] for t in templated}, args.episodes)
         grammar = None
         if args.grammar:  # the training grammar's own kind of sentence, drawn afresh for the test tasks
-            grammar = _phrased(module, suite, templated, _grammar_sentences(module, suite, templated), args.episodes)
+            grammar = _phrased(module, suite, templated, _grammar_sentences(module, suite, templated, grammar_name),
+                               args.episodes)
         text_off = None
         off_dir = off_root / seed_dir.name if off_root is not None else None
         if off_dir is not None and (off_dir / "done.json").exists():
@@ -95,7 +103,8 @@ def main() -> None:
     if len(varieties) > 1:
         sys.exit(f"{runs}: its seeds were trained with different text_variety ({sorted(varieties)}); give one setting's runs")
     variety = varieties.pop() if varieties else 0.0
-    entry = {"benchmark": benchmark, "text_variety": variety, "tasks": "val_tasks" if val_split else "test", "seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
+    entry = {"benchmark": benchmark, "text_variety": variety, "tasks": "val_tasks" if val_split else "test",
+             "free_form_phrasings": str((VALIDATION if val_split else HELD_OUT).relative_to(ROOT)), "seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
              "machine": f"{platform.machine()}, CPU"}
     for kind in ("templated", "free_form", "grammar"):
         if not all(kind in s for s in seeds.values()):
@@ -122,13 +131,14 @@ def main() -> None:
 GRAMMAR_SENTENCES = 4  # per test task, drawn with seeds (99, task, i): not the training draws' (seed, task, episode, i)
 
 
-def _grammar_sentences(module, suite, templated) -> dict[int, list[str]]:
+def _grammar_sentences(module, suite, templated, grammar: str = "v1") -> dict[int, list[str]]:
     from tgdt.tasks import TaskStats, infer_task_stats
     from tgdt.tasks.phrasing import varied_description
 
     stats = {int(t): TaskStats(**s) for t, s in module.evaluation_context["train_stats"].items()}
     return {t.task: [varied_description(suite, t.task, infer_task_stats(suite, t.task, stats), t.target_return,
-                                        np.random.default_rng([99, t.task, i])) for i in range(GRAMMAR_SENTENCES)]
+                                        np.random.default_rng([99, t.task, i]), grammar=grammar)
+                for i in range(GRAMMAR_SENTENCES)]
             for t in templated}
 
 
@@ -140,8 +150,10 @@ def _phrased(module, suite, templated, phrasings_of: dict[int, list[str]], episo
 
     per_task = {}
     for j, task in enumerate(templated):
-        phrasings = phrasings_of[task.task]
-        parts, shares = [], np.array_split(np.arange(episodes), len(phrasings))
+        shares = np.array_split(np.arange(episodes), len(phrasings_of[task.task]))
+        # fewer episodes than phrasings: the last phrasings get none and are not scored
+        phrasings = [text for text, share in zip(phrasings_of[task.task], shares) if len(share)]
+        parts = []
         for text, share in zip(phrasings, shares):
             r = evaluate(lambda texts, targets: TGDTPolicy(module, texts, targets), suite,
                          [ZeroShotTask(task.task, text, task.target_return)], len(share),
@@ -188,7 +200,7 @@ def _table(report: dict) -> str:
         offs = [s["text_off"] for s in seeds if s["text_off"] is not None]
         gap = f"{e['gap_relative_to_text_off']['mean']:.0%}" if "gap_relative_to_text_off" in e else ""
         follow = " / ".join(_follow([s[k].get("goal_following", {}) for s in seeds]) if k in e else "-"
-                            for k in ("templated", "free_form", "grammar"))  # "-": not evaluated (a val split has no free-form set)
+                            for k in ("templated", "free_form", "grammar"))  # "-": not evaluated
         off = f"{np.mean(offs):.1f}" if offs else ""
         grammar, free = (f"{e[k]['mean']:.1f} +- {e[k]['std']:.1f}" if k in e else "" for k in ("grammar", "free_form"))
         lines.append(f"| {name} | {len(seeds)} | {e['templated']['mean']:.1f} +- {e['templated']['std']:.1f} "

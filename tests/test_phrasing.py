@@ -89,11 +89,14 @@ def test_text_variety_refuses_a_share_outside_0_1(value):
         CheetahVelDataModule(text_variety=value, collect_missing=False)
 
 
-def test_free_form_eval_scores_a_val_split_checkpoint_on_grammar_sentences_only(tiny_vel, tmp_path, capsys):
-    """A tuning checkpoint (val_tasks) is scored on its held-out training tasks with grammar sentences,
-    into a tuning file: the held-out phrasing set (test tasks) is never read for it."""
+def test_free_form_eval_scores_a_val_split_checkpoint_on_validation_phrasings_and_grammar(tiny_vel, tmp_path, monkeypatch):
+    """A tuning checkpoint (val_tasks) is scored on its held-out training tasks with the validation
+    phrasings (tgdt/tasks/val_phrasings.yaml) and grammar sentences, into a tuning file: the test tasks'
+    held-out phrasings are never used for it."""
     import json
     import sys
+
+    import yaml
 
     from tgdt.cli import main
 
@@ -104,18 +107,26 @@ def test_free_form_eval_scores_a_val_split_checkpoint_on_grammar_sentences_only(
     sys.path.insert(0, str(REPO / "scripts"))
     import free_form_eval
 
+    phrased = []
+    real = free_form_eval._phrased
+    monkeypatch.setattr(free_form_eval, "_phrased", lambda module, suite, templated, of, episodes:
+                        phrased.append(of) or real(module, suite, templated, of, episodes))
     out = tmp_path / "variety.json"
     argv = ["free_form_eval.py", "--runs", str(seed.parents[1]), "--episodes", "4", "--text_off", "none"]
-    for refused in ([], ["--grammar"]):  # no grammar, or the reporting file: one line, nothing written
+    for refused in ([], ["--grammar"], ["--grammar", "--out", str(out), "--readme"]):  # the reporting files: one line
         sys.argv = argv + refused
         with pytest.raises(SystemExit, match="trained with val_tasks"):
             free_form_eval.main()
+    assert not out.exists()
     sys.argv = argv + ["--grammar", "--out", str(out), "--name", "tiny"]
     free_form_eval.main()
     entry = json.loads(out.read_text())["tiny"]
-    assert entry["tasks"] == "val_tasks" and "free_form" not in entry and "grammar" in entry
+    assert entry["tasks"] == "val_tasks" and "free_form" in entry and "grammar" in entry
+    assert entry["free_form_phrasings"] == "tgdt/tasks/val_phrasings.yaml"
+    validation = yaml.safe_load((REPO / "tgdt/tasks/val_phrasings.yaml").read_text(encoding="utf-8"))["cheetah_vel"]
+    assert phrased[0] == {4: validation[4], 12: validation[12]}  # the validation set, not the test tasks' held-out one
     [run] = entry["seeds"].values()
-    assert set(run["templated"]["per_task"]) == set(run["grammar"]["per_task"]) == {"4", "12"}
+    assert set(run["templated"]["per_task"]) == set(run["grammar"]["per_task"]) == set(run["free_form"]["per_task"]) == {"4", "12"}
     assert "| tiny | 1 |" in out.with_suffix(".md").read_text()
 
 
@@ -167,3 +178,86 @@ def test_free_form_retrieval_refuses_a_val_split_checkpoint(tiny_vel, tmp_path, 
     with pytest.raises(SystemExit, match="trained with val_tasks; the held-out phrasings cover the test tasks only"):
         free_form_retrieval.main()
     assert not out.exists()
+
+
+def test_text_grammar_chooses_the_grammar_of_the_training_sentences(tiny_vel):
+    from tgdt.data.datamodule import CheetahVelDataModule
+    from tgdt.tasks.phrasing import varied_description
+
+    def variants(grammar):
+        data = CheetahVelDataModule(quality="expert", context_length=5, batch_size=8, steps_per_epoch=4,
+                                    data_root=str(tiny_vel), collect_missing=False, text_variety=1.0, text_variants=2,
+                                    text_grammar=grammar)
+        data.setup("fit")
+        return data, data.text_variants()
+
+    data, v2 = variants("v2")
+    task = next(iter(v2))
+    episode = data.train_episodes[task][0]
+    assert v2[task][0] == [varied_description(data.suite, task, TaskStats(**data.train_stats[task]), episode.episode_return,
+                                              np.random.default_rng([0, task, 0, v]), grammar="v2") for v in range(2)]
+    _, v1 = variants("v1")
+    assert v1[task][0] != v2[task][0]
+    assert set(data.descriptions()) >= {x for per in v2[task] for x in per}  # cached with the templates
+
+
+@pytest.mark.parametrize("bad", ["v3", "", None])
+def test_text_grammar_refuses_an_unknown_grammar_in_one_line(bad):
+    from tgdt.data.datamodule import CheetahVelDataModule
+
+    with pytest.raises(ValueError, match=r"text_grammar must be one of v1, v2, got"):
+        CheetahVelDataModule(text_grammar=bad, collect_missing=False)
+
+
+VALIDATION = REPO / "tgdt" / "tasks" / "val_phrasings.yaml"
+VAL_SPLITS = {"cheetah_vel": [4, 12, 20, 30, 37], "ant_dir": [3, 14, 27, 35, 46]}  # conf/README.md's val_tasks
+
+
+@pytest.mark.parametrize("grammar", ["v1", "v2"])
+def test_the_validation_phrasings_cover_the_val_splits_and_are_neither_held_out_nor_grammar(grammar):
+    """tgdt/tasks/val_phrasings.yaml: free-form sentences for the val_tasks splits' training tasks (choices are
+    made on them), none among the test tasks' held-out phrasings, none written by either grammar."""
+    import sys
+
+    import yaml
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    import text_probe
+
+    assert text_probe.VAL_TASKS == VAL_SPLITS
+    validation = yaml.safe_load(VALIDATION.read_text(encoding="utf-8"))
+    held = {x.lower() for tasks in OmegaConf.to_container(OmegaConf.load(HELD_OUT)).values() for texts in tasks.values()
+            for x in texts}
+    for benchmark, tasks in VAL_SPLITS.items():
+        suite = load_suite(benchmark)
+        assert sorted(validation[benchmark]) == tasks and set(tasks) <= set(suite.train_tasks)
+        generated = set()
+        for task in tasks:
+            rng = np.random.default_rng(task)
+            generated |= {varied_description(suite, task, TaskStats(200, -28.0), -95.4 + i % 7, rng, grammar=grammar).lower()
+                          for i in range(1000)}
+        sentences = {s for t in generated for s in t.split(". ")}
+        for task, texts in validation[benchmark].items():
+            assert len(texts) >= 6, (benchmark, task)
+            for text in texts:
+                assert text.lower() not in held and text.lower() not in generated, (benchmark, task, text)
+                assert text.lower().rstrip(".") not in sentences, (benchmark, task, text)
+
+
+def test_text_probe_reads_the_goal_of_its_training_texts_far_better_than_chance(tmp_path):
+    """scripts/text_probe.py at a tiny budget: every set scored, the JSON written; the reader fits its own
+    training texts well below chance (a reader that learned nothing sits at chance)."""
+    import json
+    import sys
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    import text_probe
+
+    out = tmp_path / "probe.json"
+    result = text_probe.main(["--benchmark", "cheetah_vel", "--seeds", "0", "--per_task", "4", "--steps", "300",
+                              "--out", str(out)])
+    assert json.loads(out.read_text()) == json.loads(json.dumps(result))
+    errors = result["mean_abs_error"]
+    assert set(errors) == {"train", "val templated", "val grammar", "val phrasings"}
+    assert errors["train"]["reader"] < 0.5 * result["chance"]
+    assert len(result["runs"][0]["per phrasing"]) == 30

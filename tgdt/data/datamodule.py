@@ -212,6 +212,7 @@ class OfflineDataModule(L.LightningDataModule):
         goal_words: str = "paper",
         text_variety: float = 0.0,
         text_variants: int = 4,
+        text_grammar: str = "v1",
         start_share: float = 0.0,
     ):
         """
@@ -242,6 +243,9 @@ class OfflineDataModule(L.LightningDataModule):
                 (0: the template only, the paper's setting).
             text_variants: grammar sentences per trajectory (drawn once, seeded, and cached by the
                 frozen text encoder with the templated descriptions).
+            text_grammar: which phrasing grammar writes them (:data:`tgdt.tasks.phrasing.GRAMMARS`):
+                "v1", the first (a few sentence frames and number formats), or "v2", a broader one
+                (requests, questions and terse notes; number words, fractions, km/h and mph, hedges).
             start_share: the share of segments whose window opens at the episode's first step (the
                 rest start anywhere, uniformly, as in the Decision Transformer). In an episode's
                 first steps the description is all the agent has to go on: the history does not
@@ -375,10 +379,11 @@ class OfflineDataModule(L.LightningDataModule):
             from tgdt.tasks import TaskStats
             from tgdt.tasks.phrasing import varied_description
 
-            n = self.hparams.get("text_variants", 4)
+            n, grammar = self.hparams.get("text_variants", 4), self.hparams.get("text_grammar", "v1")
             self._variants = self.train_episodes, {
                 task: [[varied_description(self.suite, task, TaskStats(**self.train_stats[task]), e.episode_return,
-                                           np.random.default_rng([self.hparams.seed, task, i, v])) for v in range(n)]
+                                           np.random.default_rng([self.hparams.seed, task, i, v]), grammar=grammar)
+                        for v in range(n)]
                        for i, e in enumerate(episodes)]
                 for task, episodes in self.train_episodes.items()
             }
@@ -541,6 +546,11 @@ def _check_data_options(options: dict) -> None:
     n = options.get("text_variants", 4)
     if not (integer(n) and n > 0):
         raise ValueError(f"text_variants must be a positive integer, got {n!r}")
+    from tgdt.tasks.phrasing import GRAMMARS
+
+    grammar = options.get("text_grammar", "v1")
+    if grammar not in GRAMMARS:
+        raise ValueError(f"text_grammar must be one of {', '.join(GRAMMARS)}, got {grammar!r}")
     if not isinstance(options["collect_missing"], bool):
         raise ValueError(f"collect_missing must be true or false, got {options['collect_missing']!r}")
     if options["data_root"]:
