@@ -23,6 +23,10 @@ place where they cover the split's tasks, ``--grammar`` sentences beside them, a
 
     python scripts/free_form_eval.py --runs runs/tuning/variety0.5/cheetah_vel --grammar --name variety0.5 \
         --out results/tuning/free_form_variety0.5.json --text_off none
+
+Seeds fitted on different machines (``runs/`` is not kept): ``--keep_scored`` keeps the seeds already in ``--out``'s
+entry of the same name that have no checkpoint here, if they were scored with the same episodes, phrasings and
+training text (``text_variety``, ``text_grammar``); a seed that has its checkpoint here is always scored again.
 """
 
 from __future__ import annotations
@@ -52,7 +56,11 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=50, help="episodes per test task, for each kind of text")
     p.add_argument("--out", default=str(ROOT / "results" / "free_form.json"))
     p.add_argument("--readme", action="store_true", help="also put the table into README.md, between its markers")
-    p.add_argument("--name", default=None, help="the entry's name in --out (default: the benchmark and its text_variety)")
+    p.add_argument("--name", default=None,
+                   help="the entry's name in --out (default: the benchmark, its text_variety and a grammar other than v1)")
+    p.add_argument("--keep_scored", action="store_true",
+                   help="keep the seeds of --out's entry of the same name that have no checkpoint here now (runs/ is "
+                        "not kept between machines), if they were scored with the same episodes, phrasings and training text")
     args = p.parse_args()
 
     from omegaconf import OmegaConf
@@ -65,7 +73,7 @@ def main() -> None:
     held = OmegaConf.to_container(OmegaConf.load(HELD_OUT))[benchmark]
     validation = OmegaConf.to_container(OmegaConf.load(VALIDATION)).get(benchmark, {})
     off_root = None if args.text_off == "none" else Path(args.text_off) if args.text_off else runs / "text_off"
-    seeds, varieties, val_split = {}, set(), False
+    seeds, varieties, grammars, val_split = {}, set(), set(), False
     for seed_dir in sorted((runs / "full").glob("seed*")):
         ckpts = sorted(seed_dir.glob("version_*/checkpoints/last.ckpt"))
         if not ckpts or not (seed_dir / "done.json").exists():
@@ -74,6 +82,7 @@ def main() -> None:
         config = OmegaConf.load(ckpts[-1].parents[1] / "config.yaml")
         varieties.add(float(OmegaConf.select(config, "data.init_args.text_variety", default=0.0) or 0.0))
         grammar_name = OmegaConf.select(config, "data.init_args.text_grammar", default="v1") or "v1"
+        grammars.add(grammar_name)
         suite, templated = module.evaluation_suite(), module.zero_shot_tasks()
         val_split = bool(module.evaluation_context.get("val_tasks"))
         if val_split and (args.out == p.get_default("out") or args.readme):
@@ -100,11 +109,33 @@ def main() -> None:
         s = seeds[seed_dir.name]
         print(f"{benchmark} {seed_dir.name}: " + ", ".join(f"{k} {s[k]['mean_return']:.1f}" for k in ("templated", "free_form", "grammar")
                                                            if k in s) + f", text-off {text_off}", flush=True)
-    if len(varieties) > 1:
-        sys.exit(f"{runs}: its seeds were trained with different text_variety ({sorted(varieties)}); give one setting's runs")
-    variety = varieties.pop() if varieties else 0.0
-    entry = {"benchmark": benchmark, "text_variety": variety, "tasks": "val_tasks" if val_split else "test",
-             "free_form_phrasings": str((VALIDATION if val_split else HELD_OUT).relative_to(ROOT)), "seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
+    if not seeds:
+        sys.exit(f"{runs}: no finished seed with a checkpoint (full/seed<N>/version_*/checkpoints/last.ckpt) to score")
+    if len(varieties) > 1 or len(grammars) > 1:
+        sys.exit(f"{runs}: its seeds were trained with different text_variety / text_grammar ({sorted(varieties)}, "
+                 f"{sorted(grammars)}); give one setting's runs")
+    variety, grammar_name = varieties.pop(), grammars.pop()
+    name = args.name or (benchmark if variety == 0 else f"{benchmark}, text_variety {variety:g}"
+                         + ("" if grammar_name == "v1" else f", grammar {grammar_name}"))
+    phrasings_file = str((VALIDATION if val_split else HELD_OUT).relative_to(ROOT))
+    out = Path(args.out)
+    report = json.loads(out.read_text()) if out.exists() else {}
+    if args.keep_scored:
+        before = report.get(name, {})
+        same = (before.get("episodes_per_task") == args.episodes and before.get("free_form_phrasings") == phrasings_file
+                and before.get("text_variety") == variety and before.get("text_grammar", "v1") == grammar_name)
+        for seed, scored in before.get("seeds", {}).items():
+            if seed in seeds:
+                continue
+            if not same:
+                sys.exit(f"--keep_scored: {out}'s {name!r} was scored with other settings (episodes "
+                         f"{before.get('episodes_per_task')}, {before.get('free_form_phrasings')}); score its seeds again")
+            seeds[seed] = scored
+            print(f"{benchmark} {seed}: no checkpoint here; kept as scored in {out} ({name!r})", flush=True)
+        seeds = dict(sorted(seeds.items()))
+    entry = {"benchmark": benchmark, "text_variety": variety, "text_grammar": grammar_name,
+             "tasks": "val_tasks" if val_split else "test",
+             "free_form_phrasings": phrasings_file, "seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
              "machine": f"{platform.machine()}, CPU"}
     for kind in ("templated", "free_form", "grammar"):
         if not all(kind in s for s in seeds.values()):
@@ -116,9 +147,7 @@ def main() -> None:
         gaps = [(s["templated"]["mean_return"] - s["free_form"]["mean_return"]) / (s["templated"]["mean_return"] - s["text_off"])
                 for s in seeds.values()]
         entry["gap_relative_to_text_off"] = {"per_seed": gaps, "mean": float(np.mean(gaps))}
-    out = Path(args.out)
-    report = json.loads(out.read_text()) if out.exists() else {}
-    report[args.name or (benchmark if variety == 0 else f"{benchmark}, text_variety {variety:g}")] = entry
+    report[name] = entry
     write_text_atomic(out, json.dumps(report, indent=2) + "\n")
     write_text_atomic(out.with_suffix(".md"), _table(report))
     if args.readme:

@@ -129,6 +129,30 @@ def test_free_form_eval_scores_a_val_split_checkpoint_on_validation_phrasings_an
     assert set(run["templated"]["per_task"]) == set(run["grammar"]["per_task"]) == set(run["free_form"]["per_task"]) == {"4", "12"}
     assert "| tiny | 1 |" in out.with_suffix(".md").read_text()
 
+    # another machine's runs/ holds only seed1: --keep_scored keeps seed0's scores, made with the same settings
+    import shutil
+
+    other = tmp_path / "other" / "cheetah_vel" / "full"
+    shutil.copytree(seed, other / "seed1")
+    sys.argv = ["free_form_eval.py", "--runs", str(other.parent), "--episodes", "4", "--text_off", "none",
+                "--grammar", "--out", str(out), "--name", "tiny"]
+    free_form_eval.main()
+    assert set(json.loads(out.read_text())["tiny"]["seeds"]) == {"seed1"}  # without the flag, only what is here
+    (out.with_suffix(".json")).write_text(json.dumps({"tiny": entry}))
+    sys.argv += ["--keep_scored"]
+    free_form_eval.main()
+    kept = json.loads(out.read_text())["tiny"]
+    assert set(kept["seeds"]) == {"seed0", "seed1"} and kept["seeds"]["seed0"] == entry["seeds"]["seed0"]
+    assert "| tiny | 2 |" in out.with_suffix(".md").read_text()
+    (out.with_suffix(".json")).write_text(json.dumps({"tiny": entry}))
+    sys.argv[sys.argv.index("--episodes") + 1] = "3"  # scored with other settings: refused, the file unchanged
+    with pytest.raises(SystemExit, match="scored with other settings"):
+        free_form_eval.main()
+    assert json.loads(out.read_text()) == {"tiny": entry}
+    shutil.rmtree(other / "seed1" / "version_0" / "checkpoints")
+    with pytest.raises(SystemExit, match="no finished seed with a checkpoint"):
+        free_form_eval.main()
+
 
 def test_free_form_retrieval_places_templated_texts_near_their_goal_and_scores_every_phrasing(tmp_path, monkeypatch):
     """scripts/free_form_retrieval.py on the zoo's Cheetah-vel model: every test task's templated text and
