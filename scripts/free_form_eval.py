@@ -73,21 +73,43 @@ def main() -> None:
     held = OmegaConf.to_container(OmegaConf.load(HELD_OUT))[benchmark]
     validation = OmegaConf.to_container(OmegaConf.load(VALIDATION)).get(benchmark, {})
     off_root = None if args.text_off == "none" else Path(args.text_off) if args.text_off else runs / "text_off"
-    seeds, varieties, grammars, val_split = {}, set(), set(), False
+    # every finished seed's training text, from its config, before anything is scored: refusals come first
+    finished = []
     for seed_dir in sorted((runs / "full").glob("seed*")):
         ckpts = sorted(seed_dir.glob("version_*/checkpoints/last.ckpt"))
-        if not ckpts or not (seed_dir / "done.json").exists():
-            continue
-        module = load_with_config_target(ckpts[-1])
-        config = OmegaConf.load(ckpts[-1].parents[1] / "config.yaml")
-        varieties.add(float(OmegaConf.select(config, "data.init_args.text_variety", default=0.0) or 0.0))
-        grammar_name = OmegaConf.select(config, "data.init_args.text_grammar", default="v1") or "v1"
-        grammars.add(grammar_name)
+        if ckpts and (seed_dir / "done.json").exists():
+            finished.append((seed_dir, ckpts[-1], OmegaConf.load(ckpts[-1].parents[1] / "config.yaml")))
+    if not finished:
+        sys.exit(f"{runs}: no finished seed with a checkpoint (full/seed<N>/version_*/checkpoints/last.ckpt) to score")
+    varieties = {float(OmegaConf.select(c, "data.init_args.text_variety", default=0.0) or 0.0) for *_, c in finished}
+    grammars = {OmegaConf.select(c, "data.init_args.text_grammar", default="v1") or "v1" for *_, c in finished}
+    splits = {bool(OmegaConf.select(c, "data.init_args.val_tasks", default=None)) for *_, c in finished}
+    if len(varieties) > 1 or len(grammars) > 1 or len(splits) > 1:
+        sys.exit(f"{runs}: its seeds were trained with different text_variety / text_grammar / val_tasks "
+                 f"({sorted(varieties)}, {sorted(grammars)}); give one setting's runs")
+    variety, grammar_name, val_split = varieties.pop(), grammars.pop(), splits.pop()
+    if val_split and (args.out == p.get_default("out") or args.readme):
+        sys.exit(f"{finished[0][1]} was trained with val_tasks: the held-out phrasings cover test tasks only; evaluate "
+                 "its val tasks (validation phrasings, --grammar) into a tuning file (--out results/tuning/..., no --readme)")
+    name = args.name or (benchmark if variety == 0 else f"{benchmark}, text_variety {variety:g}"
+                         + ("" if grammar_name == "v1" else f", grammar {grammar_name}"))
+    phrasings_file = str((VALIDATION if val_split else HELD_OUT).relative_to(ROOT))
+    out = Path(args.out)
+    report = json.loads(out.read_text()) if out.exists() else {}
+    kept = {}
+    if args.keep_scored:
+        before = report.get(name, {})
+        kept = {s: v for s, v in before.get("seeds", {}).items() if s not in {d.name for d, *_ in finished}}
+        same = (before.get("episodes_per_task") == args.episodes and before.get("free_form_phrasings") == phrasings_file
+                and before.get("text_variety") == variety and before.get("text_grammar", "v1") == grammar_name)
+        if kept and not same:
+            sys.exit(f"--keep_scored: {out}'s {name!r} was scored with other settings (episodes "
+                     f"{before.get('episodes_per_task')}, {before.get('free_form_phrasings')}); score its seeds again")
+
+    seeds = {}
+    for seed_dir, ckpt, _ in finished:
+        module = load_with_config_target(ckpt)
         suite, templated = module.evaluation_suite(), module.zero_shot_tasks()
-        val_split = bool(module.evaluation_context.get("val_tasks"))
-        if val_split and (args.out == p.get_default("out") or args.readme):
-            sys.exit(f"{ckpts[-1]} was trained with val_tasks: the held-out phrasings cover test tasks only; evaluate "
-                     "its val tasks (validation phrasings, --grammar) into a tuning file (--out results/tuning/..., no --readme)")
         base = module.zero_shot(episodes=args.episodes)
         phrasings = validation if val_split else held  # the test tasks' held-out set is never read for a split
         free = None
@@ -105,34 +127,13 @@ def main() -> None:
         seeds[seed_dir.name] = {"templated": _summary(base), "text_off": text_off,
                                 **({"free_form": _summary(free)} if free else {}),
                                 **({"grammar": _summary(grammar)} if grammar else {}),
-                                "checkpoint": str(ckpts[-1])}
+                                "checkpoint": str(ckpt)}
         s = seeds[seed_dir.name]
         print(f"{benchmark} {seed_dir.name}: " + ", ".join(f"{k} {s[k]['mean_return']:.1f}" for k in ("templated", "free_form", "grammar")
                                                            if k in s) + f", text-off {text_off}", flush=True)
-    if not seeds:
-        sys.exit(f"{runs}: no finished seed with a checkpoint (full/seed<N>/version_*/checkpoints/last.ckpt) to score")
-    if len(varieties) > 1 or len(grammars) > 1:
-        sys.exit(f"{runs}: its seeds were trained with different text_variety / text_grammar ({sorted(varieties)}, "
-                 f"{sorted(grammars)}); give one setting's runs")
-    variety, grammar_name = varieties.pop(), grammars.pop()
-    name = args.name or (benchmark if variety == 0 else f"{benchmark}, text_variety {variety:g}"
-                         + ("" if grammar_name == "v1" else f", grammar {grammar_name}"))
-    phrasings_file = str((VALIDATION if val_split else HELD_OUT).relative_to(ROOT))
-    out = Path(args.out)
-    report = json.loads(out.read_text()) if out.exists() else {}
-    if args.keep_scored:
-        before = report.get(name, {})
-        same = (before.get("episodes_per_task") == args.episodes and before.get("free_form_phrasings") == phrasings_file
-                and before.get("text_variety") == variety and before.get("text_grammar", "v1") == grammar_name)
-        for seed, scored in before.get("seeds", {}).items():
-            if seed in seeds:
-                continue
-            if not same:
-                sys.exit(f"--keep_scored: {out}'s {name!r} was scored with other settings (episodes "
-                         f"{before.get('episodes_per_task')}, {before.get('free_form_phrasings')}); score its seeds again")
-            seeds[seed] = scored
-            print(f"{benchmark} {seed}: no checkpoint here; kept as scored in {out} ({name!r})", flush=True)
-        seeds = dict(sorted(seeds.items()))
+    for seed in kept:
+        print(f"{benchmark} {seed}: no checkpoint here; kept as scored in {out} ({name!r})", flush=True)
+    seeds = dict(sorted({**seeds, **kept}.items()))
     entry = {"benchmark": benchmark, "text_variety": variety, "text_grammar": grammar_name,
              "tasks": "val_tasks" if val_split else "test",
              "free_form_phrasings": phrasings_file, "seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),

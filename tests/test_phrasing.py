@@ -138,13 +138,13 @@ def test_free_form_eval_scores_a_val_split_checkpoint_on_validation_phrasings_an
                 "--grammar", "--out", str(out), "--name", "tiny"]
     free_form_eval.main()
     assert set(json.loads(out.read_text())["tiny"]["seeds"]) == {"seed1"}  # without the flag, only what is here
-    (out.with_suffix(".json")).write_text(json.dumps({"tiny": entry}))
+    out.write_text(json.dumps({"tiny": entry}))
     sys.argv += ["--keep_scored"]
     free_form_eval.main()
     kept = json.loads(out.read_text())["tiny"]
     assert set(kept["seeds"]) == {"seed0", "seed1"} and kept["seeds"]["seed0"] == entry["seeds"]["seed0"]
     assert "| tiny | 2 |" in out.with_suffix(".md").read_text()
-    (out.with_suffix(".json")).write_text(json.dumps({"tiny": entry}))
+    out.write_text(json.dumps({"tiny": entry}))
     sys.argv[sys.argv.index("--episodes") + 1] = "3"  # scored with other settings: refused, the file unchanged
     with pytest.raises(SystemExit, match="scored with other settings"):
         free_form_eval.main()
