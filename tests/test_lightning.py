@@ -347,3 +347,89 @@ def test_dt_only_steps_must_leave_steps_for_the_alignment(text_module, steps, me
         module.text_encoder = text_module.text_encoder
         L.Trainer(max_steps=4, logger=False, enable_checkpointing=False, enable_progress_bar=False,
                   enable_model_summary=False, accelerator="cpu").fit(module, DataLoader(_stream(), batch_size=6))
+
+
+def _goal_stream(tasks=(0, 1, 3)):
+    """Cheetah-vel training tasks whose descriptions name their goal speed (0.075, 0.15, 0.3 m/s)."""
+    from tgdt.tasks import load_suite
+
+    suite, rng, episodes = load_suite("cheetah_vel"), np.random.default_rng(0), {}
+    for task in tasks:
+        episodes[task] = [
+            Episode(observations=rng.normal(size=(31, 17)).astype(np.float32),
+                    actions=rng.uniform(-1, 1, size=(30, 6)).astype(np.float32), rewards=rng.normal(size=30),
+                    terminations=np.zeros(30, bool), truncations=np.r_[np.zeros(29, bool), True],
+                    meta={"task": task, "description": f"Run forward at {suite.parameters[task]} m/s. "
+                                                       f"This demonstration yields a return of {e}.0."})
+            for e in range(2)
+        ]
+    return SegmentStream(episodes, 20, np.zeros(17), np.ones(17), rtg_scale=10.0, quality="expert", seed=0)
+
+
+def _goal_module(text_module, **options):
+    module = TGDTModule(state_dim=17, act_dim=6, width=32, layers=1, warmup_steps=1, **options)
+    module.text_encoder = text_module.text_encoder
+    module.evaluation_context = {"benchmark": "cheetah_vel"}  # where the goals come from; nothing is evaluated
+    return module
+
+
+def test_goal_reading_learns_each_training_tasks_goal_from_its_text(text_module):
+    torch.manual_seed(0)
+    module = _goal_module(text_module, lr=1e-2, goal_weight=1.0, tbc=False, tbm=False, weight_dt=0.0)
+    L.Trainer(max_steps=80, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+              enable_model_summary=False, accelerator="cpu").fit(module, DataLoader(_goal_stream(), batch_size=6))
+    module.eval()
+    texts = [f"Run forward at {v} m/s. This demonstration yields a return of 0.0." for v in (0.075, 0.15, 0.3)]
+    states, mask, (index,) = module.text_encoder.unique(texts)
+    with torch.no_grad():
+        read = module.goal_head(module.model.encoders.encode_text(states, mask)[0][index, 0])[:, 0]
+    goals = torch.tensor([0.075, 0.15, 0.3])
+    # guessing the tasks' mean speed misses by 0.083 m/s on average
+    assert (read - goals).abs().mean() < 0.03, read
+    assert torch.argsort(read).tolist() == [0, 1, 2]
+
+
+def test_goal_reading_trains_with_the_alignment_and_not_in_the_dt_only_phase(text_module):
+    module = _goal_module(text_module, lr=1e-2, goal_weight=1.0, dt_only_steps=2)
+    losses, step = [], module.model_step
+
+    def spy(batch):
+        out = step(batch)
+        losses.append(sorted(k for k in out if k.startswith("loss_")))
+        return out
+
+    module.model_step = spy
+    L.Trainer(max_steps=4, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+              enable_model_summary=False, accelerator="cpu").fit(module, DataLoader(_goal_stream(), batch_size=6))
+    assert losses == [["loss_dt", "loss_goal", "loss_tbc", "loss_tbm"]] * 2 + [["loss_dt"]] * 2
+
+
+@pytest.mark.parametrize("options, benchmark, message", [
+    ({"goal_weight": -1.0}, "cheetah_vel", "goal_weight must be a number >= 0, got -1.0"),
+    ({"goal_weight": 1.0, "text": False}, "cheetah_vel", "goal_weight 1.0 reads the goal from the text: it needs text true"),
+    ({"goal_weight": 1.0}, "ml10", "ml10's tasks are 'env_name' values: set goal_weight 0"),
+])
+def test_goal_reading_refuses_what_has_no_goal_to_read(text_module, options, benchmark, message):
+    with pytest.raises(ValueError, match=message):
+        module = _goal_module(text_module, **options)
+        module.evaluation_context = {"benchmark": benchmark}
+        module.setup("fit")
+
+
+def test_a_fit_with_goal_reading_keeps_its_head_in_checkpoints_and_out_of_the_zoos_weights(tiny_vel, tmp_path):
+    from safetensors.torch import load_file
+
+    from conftest import tiny_fit
+    from tgdt.cli import main
+
+    assert main(tiny_fit("cheetah_vel", tiny_vel, tmp_path / "fit", "--model.goal_weight", "1.0",
+                         "--trainer.check_val_every_n_epoch", "100")) == 0
+    [ckpt] = (tmp_path / "fit").glob("**/checkpoints/last.ckpt")
+    module = TGDTModule.from_checkpoint(ckpt)
+    assert module.goal_head is not None and module.goal_head[2].out_features == 1  # Cheetah-vel's speed
+    saved = torch.load(ckpt, weights_only=False)["state_dict"]
+    assert torch.equal(saved["goal_head.2.weight"], module.goal_head[2].weight)
+    module.save_pretrained(tmp_path / "zoo")
+    assert not any(k.startswith("goal_head.") for k in load_file(tmp_path / "zoo" / "model.safetensors"))
+    loaded = TGDTModule.from_pretrained(str(tmp_path / "zoo"))  # strict: every stored weight has its place
+    assert loaded.goal_head is None and loaded.hparams.goal_weight == 1.0

@@ -11,8 +11,6 @@ Meta-World it is an oracle in name only and is reported as such.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import torch
 
@@ -23,12 +21,10 @@ MT50_TYPES = 50  # Meta-World task ids are indices into its MT50 list
 
 def task_vector(suite, task: int) -> np.ndarray:
     """The task parameter of ``task`` as the oracle reads it (float32)."""
-    value = suite.parameters[suite.check_task(task)]
+    if suite.has_goal_vector:
+        return np.array(suite.goal_vector(task), np.float32)
+    suite.check_task(task)
     name = suite.parameter_name
-    if name in ("goal_velocity", "direction"):
-        return np.array([float(value)], np.float32)
-    if name == "goal_angle":
-        return np.array([math.cos(value), math.sin(value)], np.float32)
     if name == "env_name":
         out = np.zeros(MT50_TYPES, np.float32)
         out[task] = 1.0

@@ -45,8 +45,8 @@ def check_options(options: dict) -> None:
             fail(name, "a probability in [0, 1)")
     if not (number(options["lr"]) and options["lr"] > 0):
         fail("lr", "a positive number")
-    for name in ("weight_decay", "weight_tbc", "weight_tbm", "weight_dt"):
-        if not (number(options[name]) and options[name] >= 0):
+    for name in ("weight_decay", "weight_tbc", "weight_tbm", "weight_dt", "goal_weight"):
+        if name in options and not (number(options[name]) and options[name] >= 0):
             fail(name, "a number >= 0")
     from tgdt.model.zero_shot import LR_SCHEDULES
 
@@ -69,6 +69,9 @@ def check_options(options: dict) -> None:
     if options.get("guidance", 0.0) and not (options["text"] and options.get("text_dropout", 0.0) > 0):
         raise ValueError(f"guidance {options['guidance']!r} needs a model trained with text_dropout > 0 and text true "
                          "(its no-text branch is untrained otherwise); set guidance 0 or train with text_dropout")
+    if options.get("goal_weight", 0.0) and not options["text"]:
+        raise ValueError(f"goal_weight {options['goal_weight']!r} reads the goal from the text: it needs text true "
+                         "(the text-off control has none); set goal_weight 0")
     if options["eval_precision"] not in ("32", "bf16"):
         fail("eval_precision", "'32' or 'bf16'")
     if options["zero_shot_target"] not in ZERO_SHOT_TARGETS:

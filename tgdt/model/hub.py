@@ -8,7 +8,8 @@ What :class:`~tgdt.model.lightning.TGDTModule` writes through ``huggingface_hub`
   data's returns: all that acting on a test task needs) and the text encoder's id and sha256;
 - ``model.safetensors``: the weights that act and adapt, once each (the feed-forward layers shared by
   the encoders and the decoder are stored under their first name). Not stored: the momentum encoders
-  and the queues (training state; a loaded model's momentum copy starts equal to its encoders),
+  and the queues (training state; a loaded model's momentum copy starts equal to its encoders), the
+  auxiliary goal head of ``goal_weight`` (it trains the text layers and never acts),
   the optimiser, and a frozen text encoder's weights (they ship with its package and are checked
   against config.json's sha256 on load). Saved with ``max_shard_size``, weights over that size are
   split, as the Hub's sharded checkpoints are (``huggingface_hub.save_torch_state_dict``):
@@ -29,7 +30,8 @@ WEIGHTS = "model.safetensors"
 INDEX = "model.safetensors.index.json"  # a sharded checkpoint: {"weight_map": {tensor: shard file}}
 CONFIG = "config.json"
 MAX_SHARD_SIZE = "5GB"  # huggingface_hub's default: below it the weights are one model.safetensors
-TRAINING_STATE = ("model.encoders_m.", "model.text_queue", "model.behaviour_queue", "model.id_queue", "model.queue_ptr")
+TRAINING_STATE = ("model.encoders_m.", "model.text_queue", "model.behaviour_queue", "model.id_queue", "model.queue_ptr",
+                  "goal_head.")
 FROZEN_TEXT = "text_encoder.model."
 
 

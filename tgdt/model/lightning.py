@@ -93,6 +93,7 @@ class TGDTModule(
         weight_tbc: float = 1.0,
         weight_tbm: float = 1.0,
         weight_dt: float = 1.0,
+        goal_weight: float = 0.0,
         dt_only_steps: int = 0,
         lr: float = 1e-4,
         weight_decay: float = 1e-4,
@@ -141,6 +142,15 @@ class TGDTModule(
             tbc, tbm: train with the contrastive / matching losses (ablation switches).
             text: False trains the text-off control (no task information at all).
             weight_tbc, weight_tbm, weight_dt: loss weights (paper: all 1).
+            goal_weight: weight of an auxiliary goal reading (not in the paper; 0: off, the paper's training,
+                the same random numbers). A small head (``goal_head``) regresses the training task's goal
+                (:meth:`tgdt.tasks.suite.TaskSuite.goal_vector`: the speed in m/s, the direction +-1, the
+                heading's cos and sin) from the text's [CLS] token, by MSE, so that the text layers place
+                a description by the goal it names however it is phrased (with ``data.text_variety``) and
+                TBC's feature, which data sharing and the target inference retrieve by, with them. Trained
+                with TBC and TBM (not in ``dt_only_steps`` or fine-tuning), from training tasks' goals only.
+                Needs a benchmark whose goals are quantities (not Meta-World's task types). The head is
+                training state: built by the fit, kept in its checkpoints, left out of the zoo's weights.
             dt_only_steps: the last ``dt_only_steps`` steps of the fit (of ``trainer.max_steps``) train the
                 DT loss alone: TBC and TBM are off, the decoder still reads the text. A final phase in
                 which the decoder fits the actions without the alignment losses' pull on the layers it
@@ -186,13 +196,18 @@ class TGDTModule(
         # set by tgdt.adaptation's callbacks on an adapted copy: {"lr": ..., "warmup_steps": ...}; the
         # optimiser then takes that rate (constant after its warm-up) and the loss is the DT loss alone
         self.finetuning: dict | None = None
-        names = ["loss", "loss_tbc", "loss_tbm", "loss_dt", "recall_at_1", "tbm_accuracy", "tbm_loss_prior"]
+        # goal_weight's head, built by setup() from the benchmark's goal size (or by a checkpoint holding one)
+        self.goal_head: torch.nn.Module | None = None
+        self._goals: torch.Tensor | None = None  # (tasks, G) every task's goal vector, NaN for none
+        names = ["loss", "loss_tbc", "loss_tbm", "loss_dt", "loss_goal", "recall_at_1", "tbm_accuracy", "tbm_loss_prior"]
         names += [f"tbm_accuracy_{t}" for t in TBM_PAIR_TYPES] + [f"tbm_rank_{t}" for t in TBM_PAIR_TYPES[1:]]
         self.train_metrics = torch.nn.ModuleDict({k: MeanMetric() for k in names})
 
     def model_step(self, batch: dict) -> dict[str, torch.Tensor]:
         hp = self.hparams
-        tbc, tbm = (self.use_tbc, self.use_tbm) if self.finetuning is None and self.aligning() else (False, False)
+        aligning = self.finetuning is None and self.aligning()
+        tbc, tbm = (self.use_tbc, self.use_tbm) if aligning else (False, False)
+        goal = aligning and hp.text and hp.get("goal_weight", 0.0) > 0  # checkpoints from before it have none
         anchors = None
         if hp.text:
             groups = [batch["description"]]
@@ -204,14 +219,48 @@ class TGDTModule(
             text_states = text_mask = None
             indices = [None]
         out = self.model(batch, text_states, text_mask, indices[0], indices[1] if tbm else None, anchors,
-                         use_tbc=tbc, use_tbm=tbm, use_text=hp.text)
+                         use_tbc=tbc, use_tbm=tbm, use_text=hp.text, text_cls=goal)
         out["loss"] = hp.weight_dt * out["loss_dt"]
+        if goal:
+            if self.goal_head is None:
+                raise ValueError("goal_weight > 0 needs a fit with a tgdt data module (the goals come from its benchmark)")
+            target = self._goals.to(self.device)[batch["task"].to(self.device)]  # (B, G)
+            out["loss_goal"] = torch.nn.functional.mse_loss(self.goal_head(out.pop("text_cls")), target)
+            out["loss"] = out["loss"] + hp.goal_weight * out["loss_goal"]
         if tbc:
             out["loss"] = out["loss"] + hp.weight_tbc * out["loss_tbc"]
             out["recall_at_1"] = out.pop("recall_t2b")
         if tbm:
             out["loss"] = out["loss"] + hp.weight_tbm * out["loss_tbm"]
         return out
+
+    def setup(self, stage: str) -> None:
+        super().setup(stage)
+        if stage == "fit" and self.hparams.get("goal_weight", 0.0) > 0 and self.finetuning is None:
+            if self.evaluation_context is None:
+                raise ValueError("goal_weight > 0 needs a fit with a tgdt data module (the goals come from its benchmark)")
+            suite = self.evaluation_suite()
+            if not suite.has_goal_vector:
+                raise ValueError(f"goal_weight {self.hparams.goal_weight!r} needs goals that are quantities; "
+                                 f"{suite.name}'s tasks are {suite.parameter_name!r} values: set goal_weight 0")
+            goals = {t: suite.goal_vector(t) for t in suite.train_tasks}  # training tasks' goals only
+            dim = len(next(iter(goals.values())))
+            self._goals = torch.full((max(suite.task_ids) + 1, dim), float("nan"))
+            for task, vector in goals.items():
+                self._goals[task] = torch.tensor(vector)
+            if self.goal_head is None:
+                self._build_goal_head(dim)
+
+    def _build_goal_head(self, dim: int) -> None:
+        """The goal reader of ``goal_weight``: the text's [CLS] token (W) -> the goal vector (G)."""
+        w = self.hparams.width
+        self.goal_head = torch.nn.Sequential(torch.nn.Linear(w, w), torch.nn.GELU(), torch.nn.Linear(w, dim))
+
+    def on_load_checkpoint(self, checkpoint: dict) -> None:
+        weight = checkpoint["state_dict"].get("goal_head.2.weight")
+        if weight is not None and self.goal_head is None:  # a checkpoint of a fit with goal_weight
+            self._build_goal_head(weight.shape[0])
+        super().on_load_checkpoint(checkpoint)
 
     def aligning(self) -> bool:
         """Whether this training step trains TBC and TBM: False in the fit's last ``dt_only_steps`` steps."""

@@ -296,8 +296,10 @@ class TGDT(nn.Module):
         use_tbc: bool = True,
         use_tbm: bool = True,
         use_text: bool = True,
+        text_cls: bool = False,
     ) -> dict[str, torch.Tensor]:
-        """Losses and metrics of one batch.
+        """Losses and metrics of one batch; ``text_cls``: also each sample's text [CLS] token (B, W), as
+        ``out["text_cls"]`` (what an auxiliary head of the text reads, TGDTModule's ``goal_weight``).
 
         The text layers run once per distinct text (U <= 2B): a batch holds several segments of
         each trajectory, and TBM's same-task negatives are other trajectories' descriptions.
@@ -311,6 +313,8 @@ class TGDT(nn.Module):
         text_u, text_feat_u = self.encoders.encode_text(text_states, text_mask)  # (U, L, W), (U, E)
         memory = self.text_memory(text_u, text_mask, text_index)  # keys and values once per distinct text
         text_feat = text_feat_u[text_index]
+        if text_cls:
+            out["text_cls"] = text_u[text_index, 0]
         if use_tbc or use_tbm:
             _, behaviour_feat = self.encoders.encode_behaviour(batch, cls_only=True)
             # TBC's positives: the pairs of one trajectory (ALBEF's image ids), however its text is phrased

@@ -62,6 +62,24 @@ class TaskSuite:
     def task_ids(self) -> tuple[int, ...]:
         return tuple(sorted(self.parameters))
 
+    @property
+    def has_goal_vector(self) -> bool:
+        """Whether a task's goal is a quantity (:meth:`goal_vector`): not Meta-World's task types."""
+        return self.parameter_name in ("goal_velocity", "direction", "goal_angle")
+
+    def goal_vector(self, task: int) -> list[float]:
+        """Task ``task``'s goal as numbers: the speed (m/s), the direction (+-1), or the heading as (cos, sin),
+        so that 359 and 1 degree lie close. A one-line ``ValueError`` where the goal is a task type (Meta-World)."""
+        import math
+
+        value = self.parameters[self.check_task(task)]
+        if self.parameter_name == "goal_angle":
+            return [math.cos(value), math.sin(value)]
+        if not self.has_goal_vector:
+            raise ValueError(f"{self.name}'s tasks are {self.parameter_name!r} values, not a goal quantity "
+                             "(a speed, a direction or a heading)")
+        return [float(value)]
+
     def check_task(self, task: int) -> int:
         """Return ``task`` if this suite has it; else raise a one-line ``ValueError`` naming the choices."""
         if isinstance(task, bool) or not isinstance(task, int) or task not in self.parameters:
