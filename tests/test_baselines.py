@@ -305,8 +305,12 @@ def test_experiments_figure4_draws_table1_seed0_from_its_checkpoint_or_its_zoo_c
     ckpt.write_bytes(b"")
     sources = experiments.figure4_sources()
     assert sources["ant_dir"] == ["--ckpt_path", str(ckpt)] and sources["cheetah_vel"][0] == "--model"
-    for benchmark in experiments.FIGURE4:  # each zoo name exists
-        assert (REPO / "zoo" / "tgdt" / f"{benchmark}-medium" / "model.safetensors").exists()
+    from tgdt import zoo
+
+    for benchmark in experiments.FIGURE4:  # each zoo name exists (one weights file or safetensors shards)
+        assert f"{benchmark}-medium" in zoo.model_names()
+        entry = zoo.model_entry(f"{benchmark}-medium")
+        assert all((REPO / "zoo" / entry["folder"] / f).exists() for f in entry["files"])
     calls = []
     monkeypatch.setattr(experiments.subprocess, "run", lambda cmd, **kw: calls.append(cmd) or type("R", (), {"returncode": 0}))
     experiments.report("figure4", set())
