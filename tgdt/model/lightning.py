@@ -198,7 +198,8 @@ class TGDTModule(
         self.finetuning: dict | None = None
         # goal_weight's head, built by setup() from the benchmark's goal size (or by a checkpoint holding one)
         self.goal_head: torch.nn.Module | None = None
-        self._goals: torch.Tensor | None = None  # (tasks, G) every task's goal vector, NaN for none
+        # (tasks, G) every training task's goal vector, NaN for the others; moves with the module, not saved
+        self.register_buffer("goal_targets", None, persistent=False)
         names = ["loss", "loss_tbc", "loss_tbm", "loss_dt", "loss_goal", "recall_at_1", "tbm_accuracy", "tbm_loss_prior"]
         names += [f"tbm_accuracy_{t}" for t in TBM_PAIR_TYPES] + [f"tbm_rank_{t}" for t in TBM_PAIR_TYPES[1:]]
         self.train_metrics = torch.nn.ModuleDict({k: MeanMetric() for k in names})
@@ -224,7 +225,7 @@ class TGDTModule(
         if goal:
             if self.goal_head is None:
                 raise ValueError("goal_weight > 0 needs a fit with a tgdt data module (the goals come from its benchmark)")
-            target = self._goals.to(self.device)[batch["task"].to(self.device)]  # (B, G)
+            target = self.goal_targets[batch["task"].to(self.device)]  # (B, G)
             out["loss_goal"] = torch.nn.functional.mse_loss(self.goal_head(out.pop("text_cls")), target)
             out["loss"] = out["loss"] + hp.goal_weight * out["loss_goal"]
         if tbc:
@@ -245,9 +246,10 @@ class TGDTModule(
                                  f"{suite.name}'s tasks are {suite.parameter_name!r} values: set goal_weight 0")
             goals = {t: suite.goal_vector(t) for t in suite.train_tasks}  # training tasks' goals only
             dim = len(next(iter(goals.values())))
-            self._goals = torch.full((max(suite.task_ids) + 1, dim), float("nan"))
+            targets = torch.full((max(suite.task_ids) + 1, dim), float("nan"))
             for task, vector in goals.items():
-                self._goals[task] = torch.tensor(vector)
+                targets[task] = torch.tensor(vector)
+            self.goal_targets = targets
             if self.goal_head is None:
                 self._build_goal_head(dim)
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from dataclasses import dataclass
 from importlib import resources
 from typing import Any, Literal, Mapping
@@ -70,8 +71,6 @@ class TaskSuite:
     def goal_vector(self, task: int) -> list[float]:
         """Task ``task``'s goal as numbers: the speed (m/s), the direction (+-1), or the heading as (cos, sin),
         so that 359 and 1 degree lie close. A one-line ``ValueError`` where the goal is a task type (Meta-World)."""
-        import math
-
         value = self.parameters[self.check_task(task)]
         if self.parameter_name == "goal_angle":
             return [math.cos(value), math.sin(value)]
