@@ -389,8 +389,10 @@ def test_goal_reading_learns_each_training_tasks_goal_from_its_text(text_module)
     assert torch.argsort(read).tolist() == [0, 1, 2]
 
 
-def test_goal_reading_trains_with_the_alignment_and_not_in_the_dt_only_phase(text_module):
-    module = _goal_module(text_module, lr=1e-2, goal_weight=1.0, dt_only_steps=2)
+@pytest.mark.parametrize("in_dt_only, dt_only_losses", [(False, ["loss_dt"]), (True, ["loss_dt", "loss_goal"])])
+def test_goal_reading_trains_with_the_alignment_and_in_the_dt_only_phase_only_if_asked(text_module, in_dt_only,
+                                                                                      dt_only_losses):
+    module = _goal_module(text_module, lr=1e-2, goal_weight=1.0, dt_only_steps=2, goal_in_dt_only=in_dt_only)
     losses, step = [], module.model_step
 
     def spy(batch):
@@ -401,13 +403,16 @@ def test_goal_reading_trains_with_the_alignment_and_not_in_the_dt_only_phase(tex
     module.model_step = spy
     L.Trainer(max_steps=4, logger=False, enable_checkpointing=False, enable_progress_bar=False,
               enable_model_summary=False, accelerator="cpu").fit(module, DataLoader(_goal_stream(), batch_size=6))
-    assert losses == [["loss_dt", "loss_goal", "loss_tbc", "loss_tbm"]] * 2 + [["loss_dt"]] * 2
+    assert losses == [["loss_dt", "loss_goal", "loss_tbc", "loss_tbm"]] * 2 + [dt_only_losses] * 2
 
 
 @pytest.mark.parametrize("options, benchmark, message", [
     ({"goal_weight": -1.0}, "cheetah_vel", "goal_weight must be a number >= 0, got -1.0"),
     ({"goal_weight": 1.0, "text": False}, "cheetah_vel", "goal_weight 1.0 reads the goal from the text: it needs text true"),
     ({"goal_weight": 1.0}, "ml10", "ml10's tasks are 'env_name' values: set goal_weight 0"),
+    ({"goal_in_dt_only": True}, "cheetah_vel", "goal_in_dt_only true keeps goal_weight's reading on in the DT-only "
+                                               "phase: it needs goal_weight > 0"),
+    ({"goal_weight": 1.0, "goal_in_dt_only": "yes"}, "cheetah_vel", "goal_in_dt_only must be true or false, got 'yes'"),
 ])
 def test_goal_reading_refuses_what_has_no_goal_to_read(text_module, options, benchmark, message):
     with pytest.raises(ValueError, match=message):

@@ -76,9 +76,12 @@ def check_options(options: dict) -> None:
         fail("eval_precision", "'32' or 'bf16'")
     if options["zero_shot_target"] not in ZERO_SHOT_TARGETS:
         fail("zero_shot_target", "one of " + ", ".join(repr(t) for t in ZERO_SHOT_TARGETS))
-    for name in ("tbc", "tbm", "text", "text_digits", "text_numbers", "text_angles"):
+    for name in ("tbc", "tbm", "text", "text_digits", "text_numbers", "text_angles", "goal_in_dt_only"):
         if name in options and not isinstance(options[name], bool):
             fail(name, "true or false")
+    if options.get("goal_in_dt_only") and not options.get("goal_weight", 0.0):
+        raise ValueError("goal_in_dt_only true keeps goal_weight's reading on in the DT-only phase: it needs "
+                         "goal_weight > 0; set goal_weight or goal_in_dt_only false")
     tasks = options["eval_tasks"]
     if tasks is not None and not (isinstance(tasks, (list, tuple)) and tasks and all(integer(t) for t in tasks)):
         fail("eval_tasks", "null (every test task) or a non-empty list of test task ids")

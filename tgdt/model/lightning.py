@@ -94,6 +94,7 @@ class TGDTModule(
         weight_tbm: float = 1.0,
         weight_dt: float = 1.0,
         goal_weight: float = 0.0,
+        goal_in_dt_only: bool = False,
         dt_only_steps: int = 0,
         lr: float = 1e-4,
         weight_decay: float = 1e-4,
@@ -151,6 +152,10 @@ class TGDTModule(
                 with TBC and TBM (not in ``dt_only_steps`` or fine-tuning), from training tasks' goals only.
                 Needs a benchmark whose goals are quantities (not Meta-World's task types). The head is
                 training state: built by the fit, kept in its checkpoints, left out of the zoo's weights.
+            goal_in_dt_only: the goal reading also trains in the ``dt_only_steps`` phase, with the DT loss
+                (False: it stops with TBC and TBM). Without it, the DT loss alone moves the text layers
+                for that phase and the head's reading drifts (Cheetah-vel's split: a logged goal MSE of
+                0.02-0.08 on the last aligning step, 0.86 m/s off after the fit by scripts/goal_readout.py).
             dt_only_steps: the last ``dt_only_steps`` steps of the fit (of ``trainer.max_steps``) train the
                 DT loss alone: TBC and TBM are off, the decoder still reads the text. A final phase in
                 which the decoder fits the actions without the alignment losses' pull on the layers it
@@ -208,7 +213,8 @@ class TGDTModule(
         hp = self.hparams
         aligning = self.finetuning is None and self.aligning()
         tbc, tbm = (self.use_tbc, self.use_tbm) if aligning else (False, False)
-        goal = aligning and hp.text and hp.get("goal_weight", 0.0) > 0  # checkpoints from before it have none
+        goal_phase = aligning or (self.finetuning is None and hp.get("goal_in_dt_only", False))
+        goal = goal_phase and hp.text and hp.get("goal_weight", 0.0) > 0  # checkpoints from before it have none
         anchors = None
         if hp.text:
             groups = [batch["description"]]
