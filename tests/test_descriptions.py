@@ -167,3 +167,30 @@ def test_fine_goal_words_tell_every_task_apart_where_the_papers_rounding_does_no
     assert suite.goal_words == "paper" and load_suite(benchmark).goal_words == "paper"  # the default, untouched
     with pytest.raises(ValueError, match="goal_words must be one of paper, fine, got 'exact'"):
         suite.with_goal_words("exact")
+
+
+def test_text_shortcut_swaps_one_kind_of_figure_and_keeps_the_other():
+    """scripts/text_shortcut.py's counterfactual texts: the speed swapped keeps the return figures, the
+    returns swapped keep the speed; every task gets a partner other than itself; a text that is not the
+    template is refused."""
+    import sys
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import text_shortcut
+
+    suite = load_suite("cheetah_vel")
+    stats = _train_stats(suite, expected_return=lambda t: -3.0 * t - 1.5)
+    tasks = [SimpleNamespace(task=t, description=describe_test_task(suite, t, stats).text) for t in suite.test_tasks]
+    texts, partner = text_shortcut.conditions(tasks)
+    assert all(p != j for j, p in enumerate(partner)) and sorted(partner) == list(range(len(tasks)))
+    speed, returns = text_shortcut.SPEED.findall, text_shortcut.RETURN.findall
+    for j, p in enumerate(partner):
+        own, other = tasks[j].description, tasks[p].description
+        assert speed(other) != speed(own) and returns(other) != returns(own)
+        assert speed(texts["speed swapped"][j]) == speed(other) and returns(texts["speed swapped"][j]) == returns(own)
+        assert speed(texts["returns swapped"][j]) == speed(own) and returns(texts["returns swapped"][j]) == returns(other)
+        assert texts["as written"][j] == own
+    with pytest.raises(SystemExit, match="does not read as the paper's template"):
+        text_shortcut.swapped("Run at 1.5 m/s please.", tasks[0].description, text_shortcut.SPEED)

@@ -1,0 +1,152 @@
+"""Which words of a Cheetah-vel description a TG-DT follows: the speed it states, or its return figures.
+
+    python scripts/text_shortcut.py --runs runs/tuning/vel_variety_v2_goal_dt/cheetah_vel/full --tag split_v2_goal1_dt
+    python scripts/text_shortcut.py --model zoo:cheetah_vel-medium --tag zoo
+
+In the template every training task quotes its own typical return ("an expected return of -12.2") and
+every trajectory its return, and on Cheetah-vel both figures rise and fall with the speed the task
+asks for: a model can tell the tasks apart by those figures without reading the speed. A zero-shot
+description's figures are interpolated from the nearest training tasks (``infer_task_stats``), so they
+still carry the goal; a person's words quote none. This script asks each checkpoint which one it
+follows. The zero-shot tasks' templated descriptions (the split's val tasks for a checkpoint trained
+with ``data.val_tasks``, else the test tasks) are rolled out three ways, at each task's own target
+return-to-go:
+
+- ``as written``;
+- ``speed swapped``: task j's speed words replaced by those of a partner task (the tasks in order of
+  speed, each paired with the one half the list away), its return figures kept;
+- ``returns swapped``: the partner's return figures written into task j's description, its speed kept.
+
+For each, the achieved mean forward velocity per task against the speed the text states and against
+the partner's (mean absolute error, correlation across tasks), and, for a fit with ``model.goal_weight``,
+what its goal head reads from the same texts. Nothing is chosen on these numbers. Writes
+``results/diagnostics/text_shortcut_cheetah_vel[_<tag>].json`` (atomically).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+SPEED = re.compile(r"velocity of around (\d+(?:\.\d+)?) m/s")
+RETURN = re.compile(r"return of (-?\d+(?:\.\d+)?)")
+CONDITIONS = ("as written", "speed swapped", "returns swapped")
+
+
+def partners(goals: list[float]) -> list[int]:
+    """Each task's partner: in order of goal, the task half the list further on (cyclically)."""
+    order = list(np.argsort(goals))
+    shift = max(1, len(order) // 2)
+    partner = [0] * len(order)
+    for rank, j in enumerate(order):
+        partner[j] = int(order[(rank + shift) % len(order)])
+    return partner
+
+
+def swapped(text: str, donor: str, pattern: re.Pattern) -> str:
+    """``text`` with each of ``pattern``'s figures replaced, in order, by ``donor``'s."""
+    mine, theirs = pattern.findall(text), pattern.findall(donor)
+    if not mine or len(mine) != len(theirs):
+        raise SystemExit(f"a description does not read as the paper's template ({pattern.pattern!r} found "
+                         f"{len(mine)} and {len(theirs)} times): {text[:120]}...")
+    figures = iter(theirs)
+    return pattern.sub(lambda m: m.group(0).replace(m.group(1), next(figures)), text)
+
+
+def conditions(tasks) -> tuple[dict[str, list[str]], list[int]]:
+    """The three texts of every task, and each task's partner."""
+    goals = [float(SPEED.findall(t.description)[0]) if SPEED.findall(t.description) else np.nan for t in tasks]
+    partner = partners(goals)
+    texts = {"as written": [t.description for t in tasks],
+             "speed swapped": [swapped(t.description, tasks[p].description, SPEED) for t, p in zip(tasks, partner)],
+             "returns swapped": [swapped(t.description, tasks[p].description, RETURN) for t, p in zip(tasks, partner)]}
+    return texts, partner
+
+
+def score(module, episodes: int) -> dict:
+    from tgdt.evaluation import ZeroShotTask, evaluate
+    from tgdt.policy import TGDTPolicy
+
+    suite, tasks = module.evaluation_suite(), module.zero_shot_tasks()
+    if suite.family != "cheetah_vel":
+        raise SystemExit(f"text_shortcut reads Cheetah-vel's speeds; this checkpoint is {suite.family!r}")
+    texts, partner = conditions(tasks)
+    goals = np.array([float(suite.parameters[t.task]) for t in tasks])
+    row = {"tasks": [t.task for t in tasks], "goal": goals.tolist(), "partner": [tasks[p].task for p in partner],
+           "episodes_per_task": episodes}
+    for name in CONDITIONS:
+        asked = goals if name != "speed swapped" else goals[partner]  # the speed the text states
+        quoted = goals[partner] if name == "returns swapped" else goals  # the task whose return figures it quotes
+        r = evaluate(lambda t, g: TGDTPolicy(module, t, g), suite,
+                     [ZeroShotTask(t.task, text, t.target_return) for t, text in zip(tasks, texts[name])], episodes, 0,
+                     max_envs=module.hparams.get("eval_max_envs"))
+        got = np.array([r["tasks"][str(t.task)]["mean_velocity"] for t in tasks])
+        entry = {"achieved": got.round(4).tolist(), "mean_return": r["mean_return"],
+                 "against_stated_speed": _fit(asked, got), "against_quoted_returns_task": _fit(quoted, got)}
+        if getattr(module, "goal_head", None) is not None:
+            states, mask, (index,) = module.text_encoder.unique(texts[name])
+            with torch.no_grad():
+                read = module.goal_head(module.model.encoders.encode_text(states, mask)[0][index, 0])[:, 0].numpy()
+            entry["goal_head"] = {"read": read.round(4).tolist(), "against_stated_speed": _fit(asked, read),
+                                  "against_quoted_returns_task": _fit(quoted, read)}
+        row[name] = entry
+        print(f"  {name}: achieved {np.round(got, 2).tolist()}, MAE to stated {entry['against_stated_speed']['mae']:.2f}, "
+              f"to the returns' task {entry['against_quoted_returns_task']['mae']:.2f}", flush=True)
+    return row
+
+
+def _fit(target: np.ndarray, got: np.ndarray) -> dict:
+    corr = float(np.corrcoef(target, got)[0, 1]) if got.std() > 0 and target.std() > 0 else None
+    return {"mae": float(np.abs(got - target).mean()), "correlation": corr}
+
+
+def main(argv=None) -> dict:
+    from acceptance_report import load_with_config_target
+    from tgdt.model.lightning import TGDTModule
+    from tgdt.utils.io import write_text_atomic
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--runs", type=Path, help="<runs>/<benchmark>/full: its seed<N>/ folders' last checkpoints")
+    which.add_argument("--model", help="a pretrained model, zoo:NAME or a folder")
+    p.add_argument("--episodes", type=int, default=10, help="episodes per task and condition")
+    p.add_argument("--tag", default="")
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        raise SystemExit(f"--episodes must be >= 1, got {args.episodes}")
+    torch.set_num_threads(1)
+    models = []
+    if args.model:
+        models.append((args.model, TGDTModule.from_pretrained(args.model.removeprefix("zoo:"))))
+    else:
+        for seed_dir in sorted(args.runs.glob("seed*")):
+            ckpts = sorted(seed_dir.glob("version_*/checkpoints/last.ckpt"))
+            if ckpts:
+                models.append((str(ckpts[-1]), load_with_config_target(ckpts[-1])))
+        if not models:
+            raise SystemExit(f"no checkpoint under {args.runs}/seed*/version_*/checkpoints/last.ckpt")
+    rows = []
+    for source, module in models:
+        print(source, flush=True)
+        rows.append({"source": source, **score(module.eval(), args.episodes)})
+    summary = {name: {kind: float(np.mean([r[name][kind]["mae"] for r in rows]))
+                      for kind in ("against_stated_speed", "against_quoted_returns_task")} for name in CONDITIONS}
+    out = {"benchmark": "cheetah_vel", "unit": "m/s", "mean_abs_error": summary, "runs": rows,
+           "machine": f"{platform.machine()}, CPU, torch {torch.__version__}"}
+    path = ROOT / f"results/diagnostics/text_shortcut_cheetah_vel{'_' + args.tag if args.tag else ''}.json"
+    write_text_atomic(path, json.dumps(out, indent=1) + "\n")
+    print(f"mean abs error (m/s): {summary}; wrote {path}")
+    return out
+
+
+if __name__ == "__main__":
+    main()
