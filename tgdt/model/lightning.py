@@ -153,9 +153,9 @@ class TGDTModule(
                 Needs a benchmark whose goals are quantities (not Meta-World's task types). The head is
                 training state: built by the fit, kept in its checkpoints, left out of the zoo's weights.
             goal_in_dt_only: the goal reading also trains in the ``dt_only_steps`` phase, with the DT loss
-                (False: it stops with TBC and TBM). Without it, the DT loss alone moves the text layers
-                for that phase and the head's reading drifts (Cheetah-vel's split: a logged goal MSE of
-                0.02-0.08 on the last aligning step, 0.86 m/s off after the fit by scripts/goal_readout.py).
+                (False: it stops with TBC and TBM). On Cheetah-vel's split it keeps the logged goal MSE low
+                to the last step, yet the head still misses unseen sentences of the training tasks: it reads
+                the task from the return figures the texts quote (scripts/text_shortcut.py, conf/README.md).
             dt_only_steps: the last ``dt_only_steps`` steps of the fit (of ``trainer.max_steps``) train the
                 DT loss alone: TBC and TBM are off, the decoder still reads the text. A final phase in
                 which the decoder fits the actions without the alignment losses' pull on the layers it
