@@ -2,6 +2,7 @@
 
     python scripts/text_shortcut.py --runs runs/tuning/vel_variety_v2_goal_dt/cheetah_vel/full --tag split_v2_goal1_dt
     python scripts/text_shortcut.py --model zoo:cheetah_vel-medium --tag zoo
+    python scripts/text_shortcut.py --data runs/tuning/vel_template_split/cheetah_vel/full/seed0 --tag data
 
 In the template every training task quotes its own typical return ("an expected return of -12.2") and
 every trajectory its return, and on Cheetah-vel both figures rise and fall with the speed the task
@@ -19,8 +20,9 @@ return-to-go:
 
 For each, the achieved mean forward velocity per task against the speed the text states and against
 the partner's (mean absolute error, correlation across tasks), and, for a fit with ``model.goal_weight``,
-what its goal head reads from the same texts. Nothing is chosen on these numbers. Writes
-``results/diagnostics/text_shortcut_cheetah_vel[_<tag>].json`` (atomically).
+what its goal head reads from the same texts. ``--data`` instead measures, on a run's training data (its
+config's data module), how well a trajectory's return alone names its task's speed. Nothing is chosen on
+these numbers. Writes ``results/diagnostics/text_shortcut_cheetah_vel[_<tag>].json`` (atomically).
 """
 
 from __future__ import annotations
@@ -109,6 +111,33 @@ def _fit(target: np.ndarray, got: np.ndarray) -> dict:
     return {"mae": float(np.abs(got - target).mean()), "correlation": corr}
 
 
+def data_figures(run: Path) -> dict:
+    """How well the training trajectories' returns name their tasks' speeds, in a run's own training data."""
+    import importlib
+
+    from omegaconf import OmegaConf
+
+    configs = sorted(run.glob("version_*/config.yaml"))
+    if not configs:
+        raise SystemExit(f"no version_*/config.yaml under {run}")
+    data = OmegaConf.to_container(OmegaConf.load(configs[-1]))["data"]
+    module_name, class_name = data["class_path"].rsplit(".", 1)
+    datamodule = getattr(importlib.import_module(module_name), class_name)(**data["init_args"])
+    datamodule.setup("fit")
+    speeds, returns = [], []
+    for task, episodes in datamodule.train_episodes.items():
+        for episode in episodes:
+            speeds.append(float(datamodule.suite.parameters[task]))
+            returns.append(float(episode.episode_return))
+    speeds, returns = np.array(speeds), np.array(returns)
+    by_return = speeds[np.argsort(returns)]
+    # the speed of the trajectory whose return is next to each one's (its neighbour below, the lowest's above)
+    neighbour = np.concatenate([by_return[1:2], by_return[:-1]])
+    return {"run": str(run), "trajectories": len(speeds), "correlation_return_speed": float(np.corrcoef(returns, speeds)[0, 1]),
+            "nearest_return_speed_error": float(np.abs(neighbour - by_return).mean()),
+            "chance_speed_error": float(np.abs(speeds[:, None] - speeds[None]).mean())}
+
+
 def main(argv=None) -> dict:
     from acceptance_report import load_with_config_target
     from tgdt.model.lightning import TGDTModule
@@ -118,12 +147,19 @@ def main(argv=None) -> dict:
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--runs", type=Path, help="<runs>/<benchmark>/full: its seed<N>/ folders' last checkpoints")
     which.add_argument("--model", help="a pretrained model, zoo:NAME or a folder")
+    which.add_argument("--data", type=Path, help="a run's folder (seed<N>): its training data's returns against speeds")
     p.add_argument("--episodes", type=int, default=10, help="episodes per task and condition")
     p.add_argument("--tag", default="")
     args = p.parse_args(argv)
     if args.episodes < 1:
         raise SystemExit(f"--episodes must be >= 1, got {args.episodes}")
     torch.set_num_threads(1)
+    path = ROOT / f"results/diagnostics/text_shortcut_cheetah_vel{'_' + args.tag if args.tag else ''}.json"
+    if args.data:
+        out = {"benchmark": "cheetah_vel", "unit": "m/s", "data": data_figures(args.data)}
+        write_text_atomic(path, json.dumps(out, indent=1) + "\n")
+        print(f"{out['data']}; wrote {path}")
+        return out
     models = []
     if args.model:
         models.append((args.model, TGDTModule.from_pretrained(args.model.removeprefix("zoo:"))))
@@ -142,7 +178,6 @@ def main(argv=None) -> dict:
                       for kind in ("against_stated_speed", "against_quoted_returns_task")} for name in CONDITIONS}
     out = {"benchmark": "cheetah_vel", "unit": "m/s", "mean_abs_error": summary, "runs": rows,
            "machine": f"{platform.machine()}, CPU, torch {torch.__version__}"}
-    path = ROOT / f"results/diagnostics/text_shortcut_cheetah_vel{'_' + args.tag if args.tag else ''}.json"
     write_text_atomic(path, json.dumps(out, indent=1) + "\n")
     print(f"mean abs error (m/s): {summary}; wrote {path}")
     return out
