@@ -28,6 +28,13 @@ sys.path.insert(0, str(ROOT / "scripts"))
 SETS = ("train", "val templated", "val grammar", "val phrasings")
 
 
+def read_goal(module, texts: list[str]) -> np.ndarray:
+    """What a fit's goal head reads from each text (N, G): the [CLS] token after the trained text layers."""
+    states, mask, (index,) = module.text_encoder.unique(texts)
+    with torch.no_grad():
+        return module.goal_head(module.model.encoders.encode_text(states, mask)[0][index, 0]).numpy()
+
+
 def main(argv=None) -> dict:
     from omegaconf import OmegaConf
     from text_probe import VAL_TASKS, goal_error, probe_texts
@@ -60,11 +67,7 @@ def main(argv=None) -> dict:
         row = {"seed": seed, "checkpoint": str(ckpts[-1]), "goal_weight": hp.goal_weight, "text_grammar": grammar}
         for name in SETS:
             texts, params = [t for t, _ in sets[name]], np.array([q for _, q in sets[name]])
-            states, mask, (index,) = module.text_encoder.unique(texts)
-            with torch.no_grad():
-                cls = module.model.encoders.encode_text(states, mask)[0][index, 0]
-                read = module.goal_head(cls).numpy()
-            row[name] = float(goal_error(benchmark, read, params).mean())
+            row[name] = float(goal_error(benchmark, read_goal(module, texts), params).mean())
         rows.append(row)
         print(f"seed {seed}: " + ", ".join(f"{k} {row[k]:.3g}" for k in SETS))
     if not rows:

@@ -75,6 +75,7 @@ def conditions(tasks) -> tuple[dict[str, list[str]], list[int]]:
 
 
 def score(module, episodes: int) -> dict:
+    from goal_readout import read_goal
     from tgdt.evaluation import ZeroShotTask, evaluate
     from tgdt.policy import TGDTPolicy
 
@@ -95,9 +96,7 @@ def score(module, episodes: int) -> dict:
         entry = {"achieved": got.round(4).tolist(), "mean_return": r["mean_return"],
                  "against_stated_speed": _fit(asked, got), "against_quoted_returns_task": _fit(quoted, got)}
         if getattr(module, "goal_head", None) is not None:
-            states, mask, (index,) = module.text_encoder.unique(texts[name])
-            with torch.no_grad():
-                read = module.goal_head(module.model.encoders.encode_text(states, mask)[0][index, 0])[:, 0].numpy()
+            read = read_goal(module, texts[name])[:, 0]
             entry["goal_head"] = {"read": read.round(4).tolist(), "against_stated_speed": _fit(asked, read),
                                   "against_quoted_returns_task": _fit(quoted, read)}
         row[name] = entry
