@@ -81,6 +81,54 @@ def test_text_variety_makes_whole_trajectory_draws_read_grammar_sentences(tiny_v
     assert 0.1 < share < 0.9
 
 
+def _quotes_a_return(text, *returns):
+    """Whether ``text`` states one of ``returns``: as "-95.4", "minus 95.4" or whole ("about -95")."""
+    import math
+
+    return any(str(n) in text for x in returns for n in (math.floor(abs(x)), math.floor(abs(x) + 0.5)))
+
+
+def test_return_free_reads_the_same_grammar_draws_without_their_return_figures(tiny_vel):
+    """data.return_free: that share of the grammar draws reads its sentence with the return clauses
+    dropped; the templated draws keep theirs, and the texts are cached with the rest."""
+    from tgdt.data.datamodule import CheetahVelDataModule
+
+    def stream(free, variety=1.0):
+        data = CheetahVelDataModule(quality="expert", context_length=5, batch_size=8, steps_per_epoch=8,
+                                    data_root=str(tiny_vel), collect_missing=False, text_variety=variety,
+                                    text_variants=3, text_grammar="v2", return_free=free)
+        data.setup("fit")
+        return data, list(data._stream())
+
+    def figures(data, s):  # does the sample's text quote its trajectory's or its task's typical return?
+        return _quotes_a_return(s["description"], s["episode_return"], data.train_stats[s["task"]]["expected_return"])
+
+    data, samples = stream(0.0)
+    assert np.mean([figures(data, s) for s in samples]) > 0.6  # the grammar quotes a return in most sentences
+    data, samples = stream(1.0)
+    free = data.text_variants(returns=False)
+    assert not any(figures(data, s) for s in samples)
+    for s in samples:
+        index = [e.episode_return for e in data.train_episodes[s["task"]]].index(s["episode_return"])
+        assert s["description"] in free[s["task"]][index]
+    assert free != data.text_variants()
+    assert set(data.descriptions()) >= {x for per_task in free.values() for per in per_task for x in per}
+    data, mixed = stream(0.5)
+    assert 0.2 < np.mean([not figures(data, s) for s in mixed]) < 0.8
+    data, templated = stream(1.0, variety=0.5)  # the paper's template keeps its figures
+    assert all(figures(data, s) for s in templated if s["description"].startswith("This is the Cheetah-vel task"))
+
+
+@pytest.mark.parametrize("free, variety, message", [(1.5, 0.5, r"return_free must be a share in \[0, 1\]"),
+                                                    ("half", 0.5, r"return_free must be a share in \[0, 1\]"),
+                                                    (0.5, 0.0, r"return_free 0.5 needs text_variety > 0")])
+def test_return_free_refuses_a_bad_share_in_one_line(free, variety, message):
+    from tgdt.data.datamodule import CheetahVelDataModule
+
+    with pytest.raises(ValueError, match=message):
+        CheetahVelDataModule(text_variety=variety, return_free=free, collect_missing=False)
+
+
 @pytest.mark.parametrize("value", [1.5, -0.1, "some"])
 def test_text_variety_refuses_a_share_outside_0_1(value):
     from tgdt.data.datamodule import CheetahVelDataModule
@@ -258,7 +306,8 @@ def test_the_validation_phrasings_cover_the_val_splits_and_are_neither_held_out_
         generated = set()
         for task in tasks:
             rng = np.random.default_rng(task)
-            generated |= {varied_description(suite, task, TaskStats(200, -28.0), -95.4 + i % 7, rng, grammar=grammar).lower()
+            generated |= {varied_description(suite, task, TaskStats(200, -28.0), -95.4 + i % 7, rng, grammar=grammar,
+                                             returns=i % 4 != 0).lower()  # a quarter without returns (data.return_free)
                           for i in range(1000)}
         sentences = {s for t in generated for s in t.split(". ")}
         for task, texts in validation[benchmark].items():

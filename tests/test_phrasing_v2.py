@@ -388,6 +388,7 @@ def test_v2_never_writes_a_held_out_phrasing():
         suite = load_suite(benchmark)
         for task in suite.test_tasks:
             generated.update(_samples(benchmark, task, 1000, seed=100 + task, grammar="v2"))
+            generated.update(_samples(benchmark, task, 300, seed=200 + task, grammar="v2", returns=False))  # data.return_free
             rng = np.random.default_rng(task)
             generated.update(_v2_intent(suite, task, rng, terse=i % 3 == 0) for i in range(1000))
     sentences = {s.strip().rstrip(".").lower() for t in generated for s in re.split(r"(?<=[.?!;|])\s+", t)}

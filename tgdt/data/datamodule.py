@@ -50,7 +50,8 @@ class SegmentStream(IterableDataset):
                  state_std: np.ndarray, rtg_scale: float, quality: str, seed: int, samples: int = 16_000,
                  segments_per_trajectory: int = 1, negative_gap: float | None = None,
                  variants: dict[int, list[list[str]]] | None = None, text_variety: float = 0.0,
-                 start_share: float = 0.0, task_weights: dict[int, float] | None = None):
+                 start_share: float = 0.0, task_weights: dict[int, float] | None = None,
+                 return_free_variants: dict[int, list[list[str]]] | None = None, return_free: float = 0.0):
         self.episodes = episodes
         self.tasks = sorted(episodes)
         # None: task-balanced (each pass over the tasks a permutation of them); else each trajectory
@@ -75,6 +76,10 @@ class SegmentStream(IterableDataset):
         self.variants, self.text_variety = variants, float(text_variety)
         if self.text_variety > 0 and not variants:
             raise ValueError("text_variety > 0 needs the trajectories' grammar sentences (variants)")
+        # of those draws, the share that reads the same sentence without its return clauses
+        self.return_free_variants, self.return_free = return_free_variants, float(return_free)
+        if self.return_free > 0 and not (self.text_variety > 0 and return_free_variants):
+            raise ValueError("return_free > 0 needs text_variety > 0 and the sentences without returns (return_free_variants)")
         # the share of segments whose window opens at the episode's first step (see the data module)
         self.start_share = float(start_share)
         self._passes = 0
@@ -107,6 +112,9 @@ class SegmentStream(IterableDataset):
                 variant = None
                 if self.text_variety > 0 and rng.random() < self.text_variety:
                     variant = int(rng.integers(len(self.variants[int(task)][episode_index])))
+                    # no extra draw when return_free is 0: the stream is then the one it always was
+                    if self.return_free > 0 and rng.random() < self.return_free:
+                        variant = -1 - variant  # the same sentence without its returns
                 for _ in range(min(self.segments_per_trajectory, count - produced)):
                     yield self.segment(int(task), rng, episode_index, variant)
                     produced += 1
@@ -115,6 +123,8 @@ class SegmentStream(IterableDataset):
 
     def segment(self, task: int, rng: np.random.Generator, episode_index: int | None = None,
                 variant: int | None = None) -> dict:
+        """One segment; ``variant`` None reads the templated description, v >= 0 grammar sentence v,
+        and -1 - v that sentence without its return clauses."""
         if episode_index is None:
             episode_index = int(rng.integers(len(self.episodes[task])))
         episode = self.episodes[task][episode_index]
@@ -138,7 +148,8 @@ class SegmentStream(IterableDataset):
             "task": task,
             "quality": self.quality_index,
             "episode_return": float(episode.episode_return),
-            "description": episode.meta["description"] if variant is None else self.variants[task][episode_index][variant],
+            "description": (episode.meta["description"] if variant is None else self.variants[task][episode_index][variant]
+                            if variant >= 0 else self.return_free_variants[task][episode_index][-1 - variant]),
             # what identifies the trajectory for TBC's positives, whichever sentence the sample reads
             "trajectory_description": episode.meta["description"],
             # a hard negative for TBM: the same task's description of a trajectory of another return
@@ -213,6 +224,7 @@ class OfflineDataModule(L.LightningDataModule):
         text_variety: float = 0.0,
         text_variants: int = 4,
         text_grammar: str = "v1",
+        return_free: float = 0.0,
         start_share: float = 0.0,
     ):
         """
@@ -246,6 +258,12 @@ class OfflineDataModule(L.LightningDataModule):
             text_grammar: which phrasing grammar writes them (:data:`tgdt.tasks.phrasing.GRAMMARS`):
                 "v1", the first (a few sentence frames and number formats), or "v2", a broader one
                 (requests, questions and terse notes; number words, fractions, km/h and mph, hedges).
+            return_free: the share of text-variety draws that read their grammar sentence without its
+                return clauses (the same draw, the clauses dropped); needs ``text_variety > 0``. Not
+                in the paper. The grammar alone quotes a return in 85% of its sentences, and with
+                text variety a model finds the task from the figures (each training task quotes its
+                own typical return), not from the goal words (``scripts/text_shortcut.py``): people
+                rarely quote one. The returns-to-go still carry the target. 0: the grammar's own mix.
             start_share: the share of segments whose window opens at the episode's first step (the
                 rest start anywhere, uniformly, as in the Decision Transformer). In an episode's
                 first steps the description is all the agent has to go on: the history does not
@@ -362,7 +380,7 @@ class OfflineDataModule(L.LightningDataModule):
         return DataLoader(self._stream(), batch_size=self.hparams.batch_size, num_workers=self.hparams.num_workers)
 
     def _stream(self) -> SegmentStream:
-        variety = self.hparams.get("text_variety", 0.0)
+        variety, free = self.hparams.get("text_variety", 0.0), self.hparams.get("return_free", 0.0)
         return SegmentStream(self.train_episodes, self.hparams.context_length, self.state_mean, self.state_std,
                              self.rtg_scale, self.hparams.quality, self.hparams.seed,
                              samples=self.hparams.steps_per_epoch * self.hparams.batch_size,
@@ -370,24 +388,30 @@ class OfflineDataModule(L.LightningDataModule):
                              negative_gap=self.hparams.negative_gap,
                              variants=self.text_variants() if variety > 0 else None, text_variety=variety,
                              start_share=self.hparams.get("start_share", 0.0),
-                             task_weights=self.task_weights)
+                             task_weights=self.task_weights,
+                             return_free_variants=self.text_variants(returns=False) if free > 0 else None, return_free=free)
 
-    def text_variants(self) -> dict[int, list[list[str]]]:
-        """Each training trajectory's grammar sentences: ``text_variants`` of them, seeded by (seed, task, index)."""
-        cached = getattr(self, "_variants", None)
+    def text_variants(self, returns: bool = True) -> dict[int, list[list[str]]]:
+        """Each training trajectory's grammar sentences: ``text_variants`` of them, seeded by (seed, task, index).
+
+        ``returns`` False: the same draws without their return clauses (``return_free``).
+        """
+        name = "_variants" if returns else "_variants_return_free"
+        cached = getattr(self, name, None)
         if cached is None or cached[0] is not self.train_episodes:  # (re)drawn for these episodes
             from tgdt.tasks import TaskStats
             from tgdt.tasks.phrasing import varied_description
 
             n, grammar = self.hparams.get("text_variants", 4), self.hparams.get("text_grammar", "v1")
-            self._variants = self.train_episodes, {
+            setattr(self, name, (self.train_episodes, {
                 task: [[varied_description(self.suite, task, TaskStats(**self.train_stats[task]), e.episode_return,
-                                           np.random.default_rng([self.hparams.seed, task, i, v]), grammar=grammar)
+                                           np.random.default_rng([self.hparams.seed, task, i, v]), grammar=grammar,
+                                           returns=returns)
                         for v in range(n)]
                        for i, e in enumerate(episodes)]
                 for task, episodes in self.train_episodes.items()
-            }
-        return self._variants[1]
+            }))
+        return getattr(self, name)[1]
 
     def descriptions(self, negatives: bool = True) -> list[str]:
         """Every distinct text training reads: the descriptions, and TBM's moved-return negatives.
@@ -398,6 +422,8 @@ class OfflineDataModule(L.LightningDataModule):
         own = {e.meta["description"] for eps in self.train_episodes.values() for e in eps}
         if self.hparams.get("text_variety", 0.0) > 0:
             own |= {x for per_task in self.text_variants().values() for per_episode in per_task for x in per_episode}
+        if self.hparams.get("return_free", 0.0) > 0:
+            own |= {x for per_task in self.text_variants(returns=False).values() for per_episode in per_task for x in per_episode}
         return sorted(own | set(self._stream().negative_descriptions())) if negatives else sorted(own)
 
     def val_dataloader(self) -> DataLoader:
@@ -540,6 +566,11 @@ def _check_data_options(options: dict) -> None:
     variety = options.get("text_variety", 0.0)
     if not (isinstance(variety, numbers.Real) and not isinstance(variety, bool) and 0 <= variety <= 1):
         raise ValueError(f"text_variety must be a share in [0, 1] (0: the paper's template only), got {variety!r}")
+    free = options.get("return_free", 0.0)
+    if not (isinstance(free, numbers.Real) and not isinstance(free, bool) and 0 <= free <= 1):
+        raise ValueError(f"return_free must be a share in [0, 1] (0: the grammar's own mix), got {free!r}")
+    if free > 0 and not variety > 0:
+        raise ValueError(f"return_free {free!r} needs text_variety > 0: it drops the return clauses of grammar sentences")
     share = options.get("start_share", 0.0)
     if not (isinstance(share, numbers.Real) and not isinstance(share, bool) and 0 <= share <= 1):
         raise ValueError(f"start_share must be a share in [0, 1] (0: windows start anywhere, as the reference), got {share!r}")

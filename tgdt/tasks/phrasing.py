@@ -144,16 +144,20 @@ _TYPICAL = ["Good runs score around {e}.", "The expected return is {e}.", "Typic
 
 
 def varied_description(suite: TaskSuite, task: int, stats: TaskStats, trajectory_return: float,
-                       rng: np.random.Generator, grammar: str = "v1") -> str:
+                       rng: np.random.Generator, grammar: str = "v1", returns: bool = True) -> str:
     """One grammar sentence set for a trajectory of ``task`` with return ``trajectory_return``.
 
     ``grammar`` is one of :data:`GRAMMARS`: "v1" (the narrow grammar, unchanged for recorded runs) or
-    "v2" (the broad one, :func:`_varied_description_v2`).
+    "v2" (the broad one, :func:`_varied_description_v2`). ``returns`` False: the same draw with its
+    return clauses dropped (everything up to the return clauses is drawn as with them; the clause
+    order and what follows may differ), for ``data.return_free``.
     """
     if grammar not in GRAMMARS:
         raise ValueError(f"unknown grammar {grammar!r}; grammars: {', '.join(GRAMMARS)}")
+    if not isinstance(returns, bool):
+        raise ValueError(f"returns must be true or false, got {returns!r}")
     if grammar == "v2":
-        return _varied_description_v2(suite, task, stats, trajectory_return, rng)
+        return _varied_description_v2(suite, task, stats, trajectory_return, rng, returns)
 
     def pick(options):
         return options[int(rng.integers(len(options)))]
@@ -172,7 +176,7 @@ def varied_description(suite: TaskSuite, task: int, stats: TaskStats, trajectory
         clauses.append(pick(_ROBOT).format(robot=_ROBOT_SHORT[family]))
     if rng.random() < 0.4:
         clauses.append(pick(_LENGTH).format(n=int(_round_half_up(stats.episode_length, 0))))
-    which = rng.random()  # the return: this trajectory's (half), the typical one, both, or none
+    which = rng.random() if returns else 1.0  # the return: this trajectory's (half), the typical one, both, or none
     if which < 0.5 or 0.7 <= which < 0.85:
         clauses.append(pick(_RETURN).format(r=_format_return(trajectory_return)))
     if 0.5 <= which < 0.85:
@@ -953,7 +957,7 @@ def _return_clause(x: float, exact: list[str], hedged: list[str], rng: np.random
 
 
 def _varied_description_v2(suite: TaskSuite, task: int, stats: TaskStats, trajectory_return: float,
-                           rng: np.random.Generator) -> str:
+                           rng: np.random.Generator, returns: bool = True) -> str:
     family = suite.family
     robot = "cheetah" if family.startswith("cheetah") else family
     terse = rng.random() < 0.18  # a note ("forward, ~1 m/s; 200 steps; return -95.4") rather than sentences
@@ -969,7 +973,7 @@ def _varied_description_v2(suite: TaskSuite, task: int, stats: TaskStats, trajec
     if rng.random() < 0.4:
         template = _pick(rng, _LENGTH_NOTE_V2 if terse else _LENGTH_V2)
         clauses.append(_cap(template.format(n=n, nw=_int_words(n) if n < 1000 else n)) if not terse else template.format(n=n))
-    which = rng.random()  # the return: this trajectory's (half), the typical one, both, or none -- as v1
+    which = rng.random() if returns else 1.0  # the return: this trajectory's (half), the typical one, both, or none -- as v1
     own, typical = which < 0.5 or 0.7 <= which < 0.85, 0.5 <= which < 0.85
     if own and typical and not terse and rng.random() < 0.3:
         clauses.append(_pick(rng, _BOTH_V2).format(r=_format_return(r), e=_format_return(e)))
