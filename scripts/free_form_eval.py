@@ -84,10 +84,11 @@ def main() -> None:
     varieties = {float(OmegaConf.select(c, "data.init_args.text_variety", default=0.0) or 0.0) for *_, c in finished}
     grammars = {OmegaConf.select(c, "data.init_args.text_grammar", default="v1") or "v1" for *_, c in finished}
     splits = {bool(OmegaConf.select(c, "data.init_args.val_tasks", default=None)) for *_, c in finished}
-    if len(varieties) > 1 or len(grammars) > 1 or len(splits) > 1:
-        sys.exit(f"{runs}: its seeds were trained with different text_variety / text_grammar / val_tasks "
+    frees = {float(OmegaConf.select(c, "data.init_args.return_free", default=0.0) or 0.0) for *_, c in finished}
+    if len(varieties) > 1 or len(grammars) > 1 or len(splits) > 1 or len(frees) > 1:
+        sys.exit(f"{runs}: its seeds were trained with different text_variety / text_grammar / val_tasks / return_free "
                  f"({sorted(varieties)}, {sorted(grammars)}); give one setting's runs")
-    variety, grammar_name, val_split = varieties.pop(), grammars.pop(), splits.pop()
+    variety, grammar_name, val_split, return_free = varieties.pop(), grammars.pop(), splits.pop(), frees.pop()
     if val_split and (args.out == p.get_default("out") or args.readme):
         sys.exit(f"{finished[0][1]} was trained with val_tasks: the held-out phrasings cover test tasks only; evaluate "
                  "its val tasks (validation phrasings, --grammar) into a tuning file (--out results/tuning/..., no --readme)")
@@ -101,7 +102,8 @@ def main() -> None:
         before = report.get(name, {})
         kept = {s: v for s, v in before.get("seeds", {}).items() if s not in {d.name for d, *_ in finished}}
         same = (before.get("episodes_per_task") == args.episodes and before.get("free_form_phrasings") == phrasings_file
-                and before.get("text_variety") == variety and before.get("text_grammar", "v1") == grammar_name)
+                and before.get("text_variety") == variety and before.get("text_grammar", "v1") == grammar_name
+                and before.get("return_free", 0.0) == return_free)
         if kept and not same:
             sys.exit(f"--keep_scored: {out}'s {name!r} was scored with other settings (episodes "
                      f"{before.get('episodes_per_task')}, {before.get('free_form_phrasings')}); score its seeds again")
@@ -135,6 +137,7 @@ def main() -> None:
         print(f"{benchmark} {seed}: no checkpoint here; kept as scored in {out} ({name!r})", flush=True)
     seeds = dict(sorted({**seeds, **kept}.items()))
     entry = {"benchmark": benchmark, "text_variety": variety, "text_grammar": grammar_name,
+             **({"return_free": return_free} if return_free else {}),
              "tasks": "val_tasks" if val_split else "test",
              "free_form_phrasings": phrasings_file, "seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
              "machine": f"{platform.machine()}, CPU"}
