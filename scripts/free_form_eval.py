@@ -93,7 +93,8 @@ def main() -> None:
         sys.exit(f"{finished[0][1]} was trained with val_tasks: the held-out phrasings cover test tasks only; evaluate "
                  "its val tasks (validation phrasings, --grammar) into a tuning file (--out results/tuning/..., no --readme)")
     name = args.name or (benchmark if variety == 0 else f"{benchmark}, text_variety {variety:g}"
-                         + ("" if grammar_name == "v1" else f", grammar {grammar_name}"))
+                         + ("" if grammar_name == "v1" else f", grammar {grammar_name}")
+                         + (f", return_free {return_free:g}" if return_free else ""))
     phrasings_file = str((VALIDATION if val_split else HELD_OUT).relative_to(ROOT))
     out = Path(args.out)
     report = json.loads(out.read_text()) if out.exists() else {}
