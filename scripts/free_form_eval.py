@@ -87,7 +87,7 @@ def main() -> None:
     frees = {float(OmegaConf.select(c, "data.init_args.return_free", default=0.0) or 0.0) for *_, c in finished}
     if len(varieties) > 1 or len(grammars) > 1 or len(splits) > 1 or len(frees) > 1:
         sys.exit(f"{runs}: its seeds were trained with different text_variety / text_grammar / val_tasks / return_free "
-                 f"({sorted(varieties)}, {sorted(grammars)}); give one setting's runs")
+                 f"({sorted(varieties)}, {sorted(grammars)}, {sorted(splits)}, {sorted(frees)}); give one setting's runs")
     variety, grammar_name, val_split, return_free = varieties.pop(), grammars.pop(), splits.pop(), frees.pop()
     if val_split and (args.out == p.get_default("out") or args.readme):
         sys.exit(f"{finished[0][1]} was trained with val_tasks: the held-out phrasings cover test tasks only; evaluate "
