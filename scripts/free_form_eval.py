@@ -89,12 +89,18 @@ def main() -> None:
         sys.exit(f"{runs}: its seeds were trained with different text_variety / text_grammar / val_tasks / return_free "
                  f"({sorted(varieties)}, {sorted(grammars)}, {sorted(splits)}, {sorted(frees)}); give one setting's runs")
     variety, grammar_name, val_split, return_free = varieties.pop(), grammars.pop(), splits.pop(), frees.pop()
+    overrides = {json.dumps(_model_overrides(c, benchmark), sort_keys=True) for *_, c in finished}
+    if len(overrides) > 1:
+        sys.exit(f"{runs}: its seeds were trained with different model options ({', '.join(sorted(overrides))}); "
+                 "give one setting's runs")
+    overrides = json.loads(overrides.pop())
     if val_split and (args.out == p.get_default("out") or args.readme):
         sys.exit(f"{finished[0][1]} was trained with val_tasks: the held-out phrasings cover test tasks only; evaluate "
                  "its val tasks (validation phrasings, --grammar) into a tuning file (--out results/tuning/..., no --readme)")
     name = args.name or (benchmark if variety == 0 else f"{benchmark}, text_variety {variety:g}"
                          + ("" if grammar_name == "v1" else f", grammar {grammar_name}")
-                         + (f", return_free {return_free:g}" if return_free else ""))
+                         + (f", return_free {return_free:g}" if return_free else "")
+                         + "".join(f", {k} {v}" for k, v in overrides.items()))
     phrasings_file = str((VALIDATION if val_split else HELD_OUT).relative_to(ROOT))
     out = Path(args.out)
     report = json.loads(out.read_text()) if out.exists() else {}
@@ -104,10 +110,11 @@ def main() -> None:
         kept = {s: v for s, v in before.get("seeds", {}).items() if s not in {d.name for d, *_ in finished}}
         same = (before.get("episodes_per_task") == args.episodes and before.get("free_form_phrasings") == phrasings_file
                 and before.get("text_variety") == variety and before.get("text_grammar", "v1") == grammar_name
-                and before.get("return_free", 0.0) == return_free)
+                and before.get("return_free", 0.0) == return_free and before.get("model_options", {}) == overrides)
         if kept and not same:
             sys.exit(f"--keep_scored: {out}'s {name!r} was scored with other settings (episodes "
-                     f"{before.get('episodes_per_task')}, {before.get('free_form_phrasings')}); score its seeds again")
+                     f"{before.get('episodes_per_task')}, {before.get('free_form_phrasings')}, model options "
+                     f"{before.get('model_options', {})}); score its seeds again")
 
     seeds = {}
     for seed_dir, ckpt, _ in finished:
@@ -139,6 +146,7 @@ def main() -> None:
     seeds = dict(sorted({**seeds, **kept}.items()))
     entry = {"benchmark": benchmark, "text_variety": variety, "text_grammar": grammar_name,
              **({"return_free": return_free} if return_free else {}),
+             **({"model_options": overrides} if overrides else {}),
              "tasks": "val_tasks" if val_split else "test",
              "free_form_phrasings": phrasings_file, "seeds": seeds, "episodes_per_task": args.episodes, "zero_shot_target": config_target(benchmark),
              "machine": f"{platform.machine()}, CPU"}
@@ -160,6 +168,25 @@ def main() -> None:
 
         fill_between_markers(ROOT / "README.md", "free_form_eval.py", _table(report))
     print(_table(report))
+
+
+def _model_overrides(config, benchmark: str) -> dict:
+    """The training options of a run's model that differ from conf/<benchmark>.yaml (over TGDTModule's defaults):
+    what tells, say, a goal-loss run from a plain one. Evaluation options (``eval_*``) are left out."""
+    import inspect
+
+    from omegaconf import OmegaConf
+
+    from tgdt.model.lightning import TGDTModule
+
+    shipped = {k: v.default for k, v in inspect.signature(TGDTModule.__init__).parameters.items()
+               if v.default is not inspect.Parameter.empty}
+    path = ROOT / "conf" / f"{benchmark}.yaml"
+    shipped.update(OmegaConf.to_container(OmegaConf.load(path)).get("model", {}) if path.exists() else {})
+    trained = OmegaConf.to_container(config).get("model", {})
+    trained = trained.get("init_args", trained)
+    return {k: v for k, v in sorted(trained.items())
+            if not k.startswith("eval_") and k in shipped and v != shipped[k]}
 
 
 GRAMMAR_SENTENCES = 4  # per test task, drawn with seeds (99, task, i): not the training draws' (seed, task, episode, i)

@@ -171,6 +171,8 @@ def test_free_form_eval_scores_a_val_split_checkpoint_on_validation_phrasings_an
     entry = json.loads(out.read_text())["tiny"]
     assert entry["tasks"] == "val_tasks" and "free_form" in entry and "grammar" in entry
     assert entry["free_form_phrasings"] == "tgdt/tasks/val_phrasings.yaml"
+    # the model options the tiny fit changed from conf/cheetah_vel.yaml are recorded; evaluation ones are not
+    assert entry["model_options"] == {"dt_only_steps": 0, "layers": 1, "tbm_anchors": 2, "warmup_steps": 2, "width": 16}
     validation = yaml.safe_load((REPO / "tgdt/tasks/val_phrasings.yaml").read_text(encoding="utf-8"))["cheetah_vel"]
     assert phrased[0] == {4: validation[4], 12: validation[12]}  # the validation set, not the test tasks' held-out one
     [run] = entry["seeds"].values()
@@ -192,6 +194,9 @@ def test_free_form_eval_scores_a_val_split_checkpoint_on_validation_phrasings_an
     kept = json.loads(out.read_text())["tiny"]
     assert set(kept["seeds"]) == {"seed0", "seed1"} and kept["seeds"]["seed0"] == entry["seeds"]["seed0"]
     assert "| tiny | 2 |" in out.with_suffix(".md").read_text()
+    out.write_text(json.dumps({"tiny": {**entry, "model_options": {**entry["model_options"], "goal_weight": 1.0}}}))
+    with pytest.raises(SystemExit, match="scored with other settings"):  # a goal-loss run's scores are not kept
+        free_form_eval.main()
     out.write_text(json.dumps({"tiny": entry}))
     sys.argv[sys.argv.index("--episodes") + 1] = "3"  # scored with other settings: refused, the file unchanged
     with pytest.raises(SystemExit, match="scored with other settings"):
