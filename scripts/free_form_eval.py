@@ -26,7 +26,9 @@ place where they cover the split's tasks, ``--grammar`` sentences beside them, a
 
 Seeds fitted on different machines (``runs/`` is not kept): ``--keep_scored`` keeps the seeds already in ``--out``'s
 entry of the same name that have no checkpoint here, if they were scored with the same episodes, phrasings and
-training text (``text_variety``, ``text_grammar``); a seed that has its checkpoint here is always scored again.
+training text (``text_variety``, ``text_grammar``, ``return_free``) and model options; a seed that has its checkpoint here
+is always scored again. The model options a run changed from ``conf/<benchmark>.yaml`` (e.g. ``goal_weight``,
+``text_trainable_layers``) are recorded in the entry (``model_options``) and named in its default name.
 """
 
 from __future__ import annotations
