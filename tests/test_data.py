@@ -441,3 +441,24 @@ def test_goal_words_fine_rewrites_the_training_descriptions_and_the_papers_give_
     assert "around 25 degrees" in stored[1][0] and "around 24 degrees" in fine.train_episodes[1][0].meta["description"]
     assert fine.evaluation_context()["goal_words"] == "fine"
     assert set(fine.descriptions()) - set(paper.descriptions())  # what the text encoder caches follows
+
+
+def test_data_headings_summary_measures_each_trajectory_against_its_goal():
+    """scripts/data_headings.py: a trajectory's heading is its mean planar torso velocity's, its error wraps at 360."""
+    import sys
+    from types import SimpleNamespace
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import data_headings
+
+    def episode(deg, ret):
+        obs = np.zeros((5, 27), dtype=np.float32)
+        obs[:, 13], obs[:, 14] = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+        return SimpleNamespace(observations=obs, episode_return=ret)
+
+    suite = SimpleNamespace(parameters={7: np.radians(350.0)})
+    got = data_headings.summary(suite, 7, [episode(10.0, 1.0), episode(300.0, 3.0)])
+    assert got["goal_deg"] == 350.0
+    assert got["headings_deg"] == [10.0, 300.0]
+    assert got["mean_error_deg"] == pytest.approx((20.0 + 50.0) / 2, abs=1e-3)
+    assert got["mean_return"] == 2.0
